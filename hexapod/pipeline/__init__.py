@@ -8,15 +8,6 @@ from hexapod.pipeline.accuracy import (
     nees_interval,
     pose_errors,
 )
-from hexapod.pipeline.coupling import (
-    GRAVITY_BASE,
-    anchor_motion,
-    axial_specific_force,
-    coupling_from_lengths,
-    coupling_from_rates,
-    strut_rates,
-    transverse_specific_force,
-)
 from hexapod.pipeline.estimator import (
     EstimatedTrajectory,
     PoseEstimate,
@@ -25,6 +16,15 @@ from hexapod.pipeline.estimator import (
 )
 from hexapod.pipeline.evaluation import ROWS, Evaluation, encoder_only_poses, evaluate
 from hexapod.pipeline.settings import ACCEL_UNITS, EstimatorSettings
+from kinematics.strut_motion import (
+    GRAVITY_BASE,
+    anchor_motion,
+    axial_specific_force,
+    coupling_from_lengths,
+    coupling_from_rates,
+    strut_rates,
+    transverse_specific_force,
+)
 
 __all__ = [
     "ACCEL_UNITS",

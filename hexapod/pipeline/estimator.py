@@ -7,7 +7,7 @@ One step at time ``t_k``:
    :mod:`estimation.filters.kalman`);
 2. convert each accelerometer reading to m/s², compensate its temperature
    drift, and subtract the coupling ``c = −L|u̇|² − u·g``
-   (:mod:`hexapod.pipeline.coupling`) computed from the previous pose and the
+   (:mod:`kinematics.strut_motion`) computed from the previous pose and the
    predicted strut rates — the approximation: the pose lags by one sample,
    which the ``u̇·dt`` advance corrects to first order, and the platform twist
    comes from the filters' rates through ``J⁻¹`` of the previous pose;
@@ -45,13 +45,13 @@ from hexapod.errors import KinematicsError
 from hexapod.io.recording import Recording
 from hexapod.io.results import PoseFlag
 from hexapod.model import Hexapod
-from hexapod.pipeline.coupling import anchor_skews, coupling_from_twist_inputs
 from hexapod.pipeline.fast_step import FastStep, fast_step, prepare, sync_pose
 from hexapod.pipeline.settings import EstimatorSettings
 from hexapod.pipeline.strut_bank import StrutFilterBank
 from kinematics import se3_to_xyzquat, tcp_adjoint
 from kinematics.covariance import linear_tcp_covariance
 from kinematics.forward import ForwardSolver
+from kinematics.strut_motion import anchor_skews, coupling_from_twist_inputs
 
 #: FK Jacobian condition number (Frobenius, as ``ForwardResult.condition``)
 #: above which a pose is flagged ``NEAR_SINGULAR``: 100× that of the default

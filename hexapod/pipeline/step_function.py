@@ -11,7 +11,7 @@ filter mode and compiled to C with the Newton solver's machinery
 
 1. predict the six strut filters, ``x⁻ = F x`` (full mode also ``P⁻ = F P Fᵀ + Q``);
 2. the coupling ``c`` of the previous pose, exactly as
-   :func:`hexapod.pipeline.coupling.coupling_from_twist_inputs` (or the
+   :func:`kinematics.strut_motion.coupling_from_twist_inputs` (or the
    first-sample ``c0`` without coupling);
 3. the update with both channels of every strut: steady mode the constant
    DARE gain, full mode the Joseph form of
@@ -39,7 +39,6 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from hexapod.pipeline.coupling import GRAVITY_BASE
 from kinematics import casadi_se3 as cse3
 from kinematics.forward_codegen import (
     build_newton_function,
@@ -47,6 +46,7 @@ from kinematics.forward_codegen import (
     residual_and_jacobian,
 )
 from kinematics.model_anchors import ModelAnchors
+from kinematics.strut_motion import GRAVITY_BASE
 
 #: Channels of every strut filter: encoder and accelerometer.
 N_CHANNELS = 2
@@ -134,7 +134,7 @@ def _mat(v: ca.SX, start: int, rows: int, cols: int) -> ca.SX:
 
 def _coupling(pose: ca.SX, J_inv: ca.SX, L_dot: ca.SX, dt: ca.SX,
               anchors: ModelAnchors) -> ca.SX:
-    """``c`` (6,) of :func:`hexapod.pipeline.coupling.coupling_from_twist_inputs`, symbolic."""
+    """``c`` (6,) of :func:`kinematics.strut_motion.coupling_from_twist_inputs`, symbolic."""
     R = cse3.quat_to_matrix(pose[3:7])
     twist = J_inv @ L_dot
     v, w = twist[0:3], twist[3:6]

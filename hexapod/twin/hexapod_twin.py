@@ -8,7 +8,7 @@ Signal path, simulated at ``oversample × sample_rate_hz`` and sampled at
          backlash, structural mode, thermal growth): the true strut-end length
       -> FK of the six true lengths: the true platform and TCP poses
       -> encoder (motor side) and accelerometer at each strut end reading
-         L̈ + c, the axial specific force of :mod:`hexapod.pipeline.coupling`
+         L̈ + c, the axial specific force of :mod:`kinematics.strut_motion`
          evaluated on the true pose and the true strut rates.
 
 The platform is rigid and its joints ideal, so the six true lengths fix the
@@ -38,16 +38,16 @@ from estimation.sensors.encoder import EncoderSpec, simulate_encoder
 from hexapod.errors import ConfigError, KinematicsError
 from hexapod.io.recording import Recording
 from hexapod.model import Hexapod
-from hexapod.pipeline.coupling import (
+from hexapod.twin.strut_bed import StrutBedSpec, drive_strut
+from hexapod.twin.toolpath import MotionLimits, Trajectory, make_toolpath, tcp_to_platform
+from kinematics import rt_to_xyzquat, xyzquat_to_rt
+from kinematics.forward import ForwardSolver
+from kinematics.strut_motion import (
     anchor_motion,
     coupling_from_lengths,
     strut_rates,
     transverse_specific_force,
 )
-from hexapod.twin.strut_bed import StrutBedSpec, drive_strut
-from hexapod.twin.toolpath import MotionLimits, Trajectory, make_toolpath, tcp_to_platform
-from kinematics import rt_to_xyzquat, xyzquat_to_rt
-from kinematics.forward import ForwardSolver
 
 
 def _default_struts() -> tuple[StrutBedSpec, ...]:

@@ -10,11 +10,11 @@ import pytest
 
 from hexapod.errors import ConfigError
 from hexapod.model import Hexapod
-from hexapod.pipeline.coupling import GRAVITY_BASE
 from hexapod.twin.hexapod_twin import HexapodTwinSpec, TwinRun, simulate_hexapod
 from hexapod.twin.toolpath import MotionLimits, concatenate, linear_move
 from kinematics import rt_to_xyzquat, strut_lengths, strut_vectors, xyzquat_to_rt
 from kinematics.forward import ForwardSolver
+from kinematics.strut_motion import GRAVITY_BASE
 
 
 def _toolpath(hexapod: Hexapod):  # type: ignore[no-untyped-def]

@@ -7,14 +7,14 @@ import pinocchio as pin
 import pytest
 
 from hexapod.geometry import HexapodGeometry
-from hexapod.pipeline.coupling import (
+from kinematics import rt_to_xyzquat, strut_lengths, strut_vectors
+from kinematics.strut_motion import (
     GRAVITY_BASE,
     anchor_motion,
     axial_specific_force,
     coupling_from_lengths,
     strut_rates,
 )
-from kinematics import rt_to_xyzquat, strut_lengths, strut_vectors
 
 
 def _motion(t: np.ndarray, seed: int) -> tuple[np.ndarray, ...]:

@@ -1,4 +1,4 @@
-"""What an accelerometer on an inclined, swinging strut measures, and its correction.
+"""What an accelerometer on an inclined, swinging strut measures, and its correction (strut-end motion).
 
 Leg ``i`` runs from the base anchor ``a_i`` to the platform anchor
 ``P_i = p + R b_i``; ``P_i = a_i + L_i u_i`` with ``|u_i| = 1``. Differentiating
@@ -28,7 +28,9 @@ from __future__ import annotations
 import numpy as np
 
 from estimation.sensors.units import STANDARD_GRAVITY
-from kinematics import fk_jacobian, strut_vectors, xyzquat_to_rt
+from kinematics.differential import fk_jacobian
+from kinematics.inverse import strut_vectors
+from kinematics.se3 import xyzquat_to_rt
 
 #: Gravity in the base frame (z up) [m/s²].
 GRAVITY_BASE = np.array([0.0, 0.0, -STANDARD_GRAVITY])
