@@ -27,7 +27,13 @@ import pinocchio as pin
 
 from hexapod import Hexapod
 from hexapod.io import read_recording
-from hexapod.pipeline import PoseEstimator, accuracy, encoder_only_poses, format_table
+from hexapod.pipeline import (
+    PoseEstimator,
+    accuracy,
+    encoder_only_poses,
+    format_table,
+    identify_machine,
+)
 from hexapod.twin.hexapod_twin import simulate_hexapod
 from hexapod.twin.toolpath import make_toolpath
 
@@ -47,8 +53,14 @@ def main(argv: list[str]) -> int:
         g = hexapod.geometry
         toolpath = make_toolpath("circle", g.T_base_home * g.T_platform_tcp, dt=1e-4,
                                  radius=args.radius_mm * 1e-3, dwell=args.dwell_s)
-        recording = simulate_hexapod(hexapod, toolpath, seed=1, solver=estimator._solver).recording
+        recording = simulate_hexapod(hexapod, toolpath, seed=1, solver=estimator.solver).recording
     print(f"{recording.source}: {len(recording)} samples at {1 / recording.dt:.0f} Hz")
+
+    # Know the machine from its own data: each strut's dynamics identified on the
+    # recording (a commissioning run; normally saved with `hexapod identify`).
+    identification = identify_machine(hexapod, recording, solver=estimator.solver)
+    print(identification.table())
+    estimator.set_model(identification)
 
     # Streaming: one call per servo cycle (kept here to compare with the reference).
     estimator.set_dt(recording.dt)
@@ -71,7 +83,7 @@ def main(argv: list[str]) -> int:
         ref = recording.reference
         print(format_table({
             "encoder only (FK)": accuracy(encoder_only_poses(hexapod, recording,
-                                                             estimator._solver), ref, skip=skip),
+                                                             estimator.solver), ref, skip=skip),
             "fused, causal (streamed)": accuracy(poses, ref, covariances, skip=skip),
             "fused, smoothed": accuracy(smoothed.poses, ref, smoothed.covariances, skip=skip),
         }))

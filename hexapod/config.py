@@ -9,13 +9,22 @@ paper's sensors)::
     [sensors.accelerometer.strut3]   # per-strut overrides, strut1 ... strut6
     [sensors.encoder]          # EncoderSpec fields (paper_bed defaults)
     [sensors.encoder.strut3]   # per-strut overrides
-    [filter]                   # StrutModelSpec fields + gate_probability, bias_std_m_s2,
-                               # accel_units ("m/s2", "g" or "V")
-    [twin]                     # StrutBedSpec scalar fields
+    [estimator]                # the six-strut estimator: EstimatorSettings fields and the
+                               # strut model of all six struts (StrutModelSpec fields)
+    [estimator.strut3]         # per-strut model overrides (what identification writes)
+    [estimator.initial_std]    # prior std per filter state
+    [identification.strut3]    # what identification found (values, stds, source)
+    [compensation.strut3]      # encoder compensation (backlash, lead-error table)
+    [calibration]              # geometric calibration report
+    [strut_bed]                # the single-strut bed's filter: StrutModelSpec fields +
+                               # gate_probability, bias_std_m_s2, accel_units
+    [twin]                     # the digital twin's own "true" StrutBedSpec scalar fields
     [twin.move]                # MoveSpec fields
 
 Unknown keys and bad values raise :class:`~hexapod.errors.ConfigError`
-naming the key (``filter.q_jerk``).
+naming the key (``strut_bed.q_jerk``). The estimator runs on exactly what the
+file says; the ``[twin]`` section describes the simulated machine and is never
+read by the estimator.
 """
 
 from __future__ import annotations
@@ -46,11 +55,14 @@ __all__ = ["ACCEL_UNITS", "DEFAULT_CONFIG", "Config", "FilterConfig", "load_conf
 DEFAULT_CONFIG = Path(__file__).with_name("data") / "default.toml"
 ACCEL_UNITS = ("m/s2", "g", "V")
 N_STRUTS = 6
+#: Sections of a model file.
+SECTIONS: tuple[str, ...] = ("geometry", "sensors", "estimator", "identification", "compensation",
+                             "calibration", "strut_bed", "twin", "budget")
 
 
 @dataclass(frozen=True)
 class FilterConfig:
-    """Strut-filter tuning: the model spec plus how the filter is run.
+    """The single-strut bed's filter tuning (``[strut_bed]``): the model spec plus how it is run.
 
     Attributes
     ----------
@@ -73,11 +85,11 @@ class FilterConfig:
     def __post_init__(self) -> None:
         p = self.gate_probability
         if p is not None and not (isinstance(p, float) and 0.0 < p < 1.0):
-            raise ConfigError(f"filter.gate_probability: {p!r}; expected in (0, 1) or omitted")
+            raise ConfigError(f"strut_bed.gate_probability: {p!r}; expected in (0, 1) or omitted")
         if not self.bias_std_m_s2 > 0:
-            raise ConfigError(f"filter.bias_std_m_s2: {self.bias_std_m_s2!r}; expected > 0 m/s^2")
+            raise ConfigError(f"strut_bed.bias_std_m_s2: {self.bias_std_m_s2!r}; expected > 0 m/s^2")
         if self.accel_units not in ACCEL_UNITS:
-            raise ConfigError(f"filter.accel_units: {self.accel_units!r}; expected one of "
+            raise ConfigError(f"strut_bed.accel_units: {self.accel_units!r}; expected one of "
                               f"{ACCEL_UNITS}")
 
 
@@ -92,10 +104,17 @@ class Config:
     geometry: HexapodGeometry
     accelerometers: tuple[AccelerometerSpec, ...]
     encoders: tuple[EncoderSpec, ...]
-    filter: FilterConfig
+    strut_bed: FilterConfig
     twin: StrutBedSpec
+    #: The ``[estimator]`` table, checked on loading and read by
+    #: ``hexapod.pipeline.EstimatorSettings.from_config``.
+    estimator: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
     #: The raw ``[budget]`` table, read by ``hexapod.budget.BudgetSpec.from_dict`` (which checks it).
     budget: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+    #: ``[identification]``, ``[compensation]``, ``[calibration]``: what commissioning wrote.
+    identification: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+    compensation: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+    calibration: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
 
     @property
     def accelerometer(self) -> AccelerometerSpec:
@@ -149,11 +168,10 @@ def _table(data: Mapping[str, Any], key: str, where: str) -> Mapping[str, Any]:
 
 
 def _config_from(data: Mapping[str, Any]) -> Config:
-    unknown = sorted(set(data) - {"geometry", "sensors", "filter", "twin", "budget"})
+    unknown = sorted(set(data) - set(SECTIONS))
     if unknown:
-        raise ConfigError(
-            f"{unknown[0]}: unknown section; expected geometry, sensors, filter, twin, budget"
-        )
+        hint = "; the single-strut bed's [filter] is now [strut_bed]" if unknown[0] == "filter" else ""
+        raise ConfigError(f"{unknown[0]}: unknown section{hint}; expected {', '.join(SECTIONS)}")
     geometry_table = _table(data, "geometry", "geometry")
     try:
         geometry = (HexapodGeometry.from_dict(geometry_table) if geometry_table
@@ -168,24 +186,35 @@ def _config_from(data: Mapping[str, Any]) -> Config:
                         "sensors.accelerometer", AccelerometerSpec.kistler_8304b2())
     encoders = _per_strut(EncoderSpec, _table(sensors, "encoder", "sensors.encoder"),
                           "sensors.encoder", EncoderSpec.paper_bed())
-    filt = dict(_table(data, "filter", "filter"))
+    filt = dict(_table(data, "strut_bed", "strut_bed"))
     run_keys = {k: filt.pop(k) for k in ("gate_probability", "bias_std_m_s2", "accel_units")
                 if k in filt}
     if run_keys.get("gate_probability") is False:
         run_keys["gate_probability"] = None
-    model = _build(StrutModelSpec, filt, "filter")
+    model = _build(StrutModelSpec, filt, "strut_bed")
     try:
         filter_config = FilterConfig(model=model, **run_keys)
     except TypeError as exc:
-        raise ConfigError(f"filter: {exc}") from exc
+        raise ConfigError(f"strut_bed: {exc}") from exc
     twin = dict(_table(data, "twin", "twin"))
     move = _build(MoveSpec, _table(twin, "move", "twin.move"), "twin.move")
     twin.pop("move", None)
     bed = _build(StrutBedSpec, {**twin, "encoder": encoders[0], "accelerometer": accels[0],
                                 "move": move}, "twin")
-    budget = MappingProxyType(dict(_table(data, "budget", "budget")))
-    return Config(geometry=geometry, accelerometers=accels, encoders=encoders,
-                  filter=filter_config, twin=bed, budget=budget)
+    raw = {name: _frozen_table(_table(data, name, name))
+           for name in ("estimator", "budget", "identification", "compensation", "calibration")}
+    config = Config(geometry=geometry, accelerometers=accels, encoders=encoders,
+                    strut_bed=filter_config, twin=bed, **raw)
+    # Checked now, so a bad key is reported when the file is read, not mid-run.
+    from hexapod.pipeline.settings import settings_values
+
+    settings_values(config)
+    return config
+
+
+def _frozen_table(table: Mapping[str, Any]) -> Mapping[str, Any]:
+    return MappingProxyType({k: _frozen_table(v) if isinstance(v, Mapping) else v
+                             for k, v in table.items()})
 
 
 def _merge(base: Mapping[str, Any], top: Mapping[str, Any]) -> dict[str, Any]:
@@ -220,7 +249,7 @@ def load_config(path: str | os.PathLike[str] | None = None) -> Config:
     ------
     ConfigError
         Missing or malformed file, unknown key, bad value (the message names
-        the key, e.g. ``filter.q_jerk``).
+        the key, e.g. ``strut_bed.q_jerk``).
     """
     data = _read_toml(DEFAULT_CONFIG)
     if path is not None:

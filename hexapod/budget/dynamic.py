@@ -205,7 +205,9 @@ def dynamic_budget(
         G = resolvent_c @ item.B  # (F, k)
         psd.append((2.0 / fs) * np.real(np.einsum("fi,ij,fj->f", G, item.covariance, G.conj())))
         P = solve_discrete_lyapunov(A, item.B @ item.covariance @ item.B.T, method="bilinear")
-        variance.append(float(c @ P @ c))
+        # An input the filter all but ignores (a de-weighted accelerometer) has a
+        # variance at round-off level, which the Lyapunov solve may return as -1e-30.
+        variance.append(max(float(c @ P @ c), 0.0))
     return DynamicBudget(tuple(i.name for i in inputs), f, np.array(psd), np.array(variance))
 
 

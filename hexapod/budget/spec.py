@@ -4,7 +4,7 @@ Defaults come from the project configuration (:func:`hexapod.config.load_config`
 the shipped ``default.toml``: default machine, the paper's sensors, the
 project's strut filter at the twin's sample rate). The fused-length and
 accelerometer sources come from that filter's steady state
-(:mod:`hexapod.budget.dynamic`): its gain from the ``[filter]`` tuning, the
+(:mod:`hexapod.budget.dynamic`): its gain from the ``[estimator]`` strut model, the
 noise it sees from the sensor specs. The encoder's resolution and lead errors
 come from its spec, the backlash from the twin; the other sources keep their
 documented defaults.
@@ -47,6 +47,20 @@ def shipped_config() -> Config:
     return load_config()
 
 
+def estimator_strut_model(config: Config) -> StrutModelSpec:
+    """The strut model the estimator runs on the machine of ``config`` (``[estimator]``).
+
+    One source of truth: the budget's fused-length source describes the
+    filter :class:`hexapod.pipeline.PoseEstimator` runs with this model file
+    (strut 1's model: the budget treats the six struts alike). Without an
+    identified model that is the conservative one, and the budget says what
+    the encoder alone gives.
+    """
+    from hexapod.pipeline.settings import EstimatorSettings
+
+    return EstimatorSettings.from_config(config).filters[0]
+
+
 def sensor_sources(
     accelerometer: AccelerometerSpec | None = None,
     encoder: EncoderSpec | None = None,
@@ -65,7 +79,7 @@ def sensor_sources(
     accelerometer = accelerometer or shipped.accelerometer
     encoder = encoder or shipped.encoder
     rate = shipped.twin.sample_rate_hz if sample_rate_hz is None else sample_rate_hz
-    tuning = shipped.filter.model if filter_spec is None else filter_spec
+    tuning = estimator_strut_model(shipped) if filter_spec is None else filter_spec
     actual = strut_spec_for_sensors(accelerometer, encoder, rate, tuning)
     budget = dynamic_budget(*strut_noise_inputs(tuning, 1.0 / rate, actual), n_frequencies=256)
     fused, grade = fusion_sources(budget)
@@ -120,7 +134,8 @@ class BudgetSpec:
     accelerometer, encoder : AccelerometerSpec, EncoderSpec
         Sensors of each strut (default: the shipped config's, the paper's).
     filter_spec : StrutModelSpec
-        Tuning of the strut filter (default: the shipped ``[filter]``).
+        The strut filter's model (default: the one the estimator runs,
+        :func:`estimator_strut_model` of the model file).
     sample_rate_hz : float
         Strut filter rate [Hz] (default: the shipped twin's).
     backlash_m : float
@@ -147,7 +162,8 @@ class BudgetSpec:
     sources: tuple[ErrorSource, ...] | None = None
     accelerometer: AccelerometerSpec = field(default_factory=lambda: shipped_config().accelerometer)
     encoder: EncoderSpec = field(default_factory=lambda: shipped_config().encoder)
-    filter_spec: StrutModelSpec = field(default_factory=lambda: shipped_config().filter.model)
+    filter_spec: StrutModelSpec = field(
+        default_factory=lambda: estimator_strut_model(shipped_config()))
     sample_rate_hz: float = field(default_factory=lambda: shipped_config().twin.sample_rate_hz)
     backlash_m: float = field(default_factory=lambda: shipped_config().twin.backlash_m)
     grid: GridSpec = field(default_factory=GridSpec)
@@ -207,7 +223,7 @@ class BudgetSpec:
         if not (isinstance(rate, (int, float)) and rate > 0):
             raise ConfigError(f"budget.sample_rate_hz: {rate!r}; expected > 0 Hz")
         from_config = {"accelerometer": config.accelerometer, "encoder": config.encoder,
-                       "filter_spec": config.filter.model, "backlash_m": config.twin.backlash_m}
+                       "filter_spec": estimator_strut_model(config), "backlash_m": config.twin.backlash_m}
         defaults = sensor_sources(sample_rate_hz=rate, **from_config)
         sources = _merge_sources(defaults, dict(table.get("sources", {})))
         grid = GridSpec.from_dict(table["grid"]) if "grid" in table else GridSpec()

@@ -1,7 +1,7 @@
 """``hexapod budget [--config FILE] --out DIR``: the accuracy-budget report of a machine and its sensors.
 
 The file is the project configuration (:func:`hexapod.config.load_config`:
-``[geometry]``, ``[sensors.*]``, ``[filter]``, ``[twin]``, defaults from the
+``[geometry]``, ``[sensors.*]``, ``[estimator]``, ``[twin]``, defaults from the
 shipped ``default.toml``) plus an optional ``[budget]`` table
 (:meth:`hexapod.budget.BudgetSpec.from_dict`). Without a file: the default
 machine and the paper's sensors.

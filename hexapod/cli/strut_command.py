@@ -38,7 +38,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def _accel_m_s2(recording: StrutRecording, config: Config) -> np.ndarray:
     accel = recording.accel
-    units = config.filter.accel_units
+    units = config.strut_bed.accel_units
     out = accel.copy()
     finite = np.isfinite(accel)
     if units == "V":
@@ -52,10 +52,10 @@ def fuse_recording(recording: StrutRecording, config: Config, *, smooth: bool = 
                    ) -> FusedStrut:
     """Run :func:`~estimation.filters.fuse_strut` on a recording with a config's settings."""
     return fuse_strut(recording.t, recording.encoder, _accel_m_s2(recording, config),
-                      spec=config.filter.model, accelerometer=config.accelerometer,
+                      spec=config.strut_bed.model, accelerometer=config.accelerometer,
                       temperature_c=recording.temperature,
-                      gate_probability=config.filter.gate_probability, smooth=smooth,
-                      bias_std_m_s2=config.filter.bias_std_m_s2)
+                      gate_probability=config.strut_bed.gate_probability, smooth=smooth,
+                      bias_std_m_s2=config.strut_bed.bias_std_m_s2)
 
 
 def error_table(recording: StrutRecording, fused: FusedStrut) -> str:

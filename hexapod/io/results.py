@@ -32,8 +32,8 @@ RESULT_COLUMNS: tuple[str, ...] = ("t", *POSE_COLUMNS, *STD_COLUMNS, *LENGTH_COL
 class PoseFlag(enum.IntFlag):
     """Per-sample flag bits of a pose estimate (``0`` = nothing to report).
 
-    Bits 0-7 say what happened; bits 8-13 say to which strut (leg 1..6), so
-    ``ENCODER_REJECTED | STRUT3`` is a spike on leg 3's encoder.
+    Bits 0-7 and 14-17 say what happened; bits 8-13 say to which strut (leg
+    1..6), so ``ENCODER_REJECTED | STRUT3`` is a spike on leg 3's encoder.
     """
 
     #: An encoder reading failed the innovation (NIS) gate and was not used.
@@ -50,12 +50,23 @@ class PoseFlag(enum.IntFlag):
     NEAR_SINGULAR = 1 << 5
     #: The filters are still settling from their initial covariance.
     WARMUP = 1 << 6
+    #: A strut's innovations are inconsistent with its model (windowed NIS /
+    #: whiteness): its accelerometer is de-weighted toward encoder-only.
+    MODEL_MISMATCH = 1 << 7
     STRUT1 = 1 << 8
     STRUT2 = 1 << 9
     STRUT3 = 1 << 10
     STRUT4 = 1 << 11
     STRUT5 = 1 << 12
     STRUT6 = 1 << 13
+    #: No identified strut model: the conservative model ran (about encoder-only).
+    NO_MODEL = 1 << 14
+    #: A strut filter (or all six, after a time gap) restarted on its encoder here.
+    RESTART = 1 << 15
+    #: The time step differs from the nominal period by more than its tolerance.
+    TIME_IRREGULAR = 1 << 16
+    #: A sensor fault was detected; the strut's accelerometer is not used.
+    SENSOR_FAULT = 1 << 17
 
     @classmethod
     def strut(cls, index: int) -> PoseFlag:

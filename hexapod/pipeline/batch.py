@@ -1,11 +1,14 @@
-"""Batch estimation of a whole recording: the causal pass and the RTS smoother.
+"""Batch estimation of a whole recording: the causal pass and the segmented RTS smoother.
 
-The causal pass is :meth:`PoseEstimator.step` sample by sample (so batch and
+The causal pass is the estimator's step sample by sample (so batch and
 streaming give the same numbers). The smoother runs the Rauch–Tung–Striebel
-recursion of :func:`estimation.filters.smoother.rts_smooth` over the six strut
-filters' stored priors and posteriors (struts with the same model share one
-batched call), then solves forward kinematics for all smoothed lengths at once,
-warm-started from the causal poses.
+recursion (:func:`estimation.filters.smoother.rts_smooth_arrays`) over the six
+strut filters' stored priors and posteriors, with each step's own transition,
+and never across a break: where a strut's filter restarted, its encoder was
+rejected, or its sensor failed, the strut's trajectory is split and each
+segment smoothed on its own (a smoother run backwards through a restart drags
+the restart's jump into every earlier row). Then FK of all smoothed lengths at
+once, warm-started from the causal poses.
 """
 
 from __future__ import annotations
@@ -13,17 +16,32 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
+import pinocchio as pin
 
 from estimation.errors import ConfigError, DataError
-from estimation.filters.kalman import FilterRun
-from estimation.filters.smoother import rts_smooth
+from estimation.filters.smoother import rts_smooth_arrays
 from estimation.sensors.units import STANDARD_GRAVITY
 from hexapod.io.recording import Recording
 from hexapod.io.results import PoseFlag
-from kinematics import ik_jacobian, rt_to_xyzquat, se3_to_xyzquat, xyzquat_to_rt
+from hexapod.pipeline.results import EstimatedTrajectory
+from kinematics import ik_jacobian, rt_to_xyzquat, se3_to_xyzquat, tcp_adjoint, xyzquat_to_rt
+from kinematics.covariance import linear_tcp_covariance
 
 if TYPE_CHECKING:
-    from hexapod.pipeline.estimator import EstimatedTrajectory, PoseEstimator
+    from hexapod.pipeline.estimator import PoseEstimator
+
+
+def tcp_covariance(
+    J_lengths_pose: np.ndarray, length_covariance: np.ndarray, T_platform_tcp: pin.SE3
+) -> np.ndarray:
+    """Linearised TCP covariance ``(..., 6, 6)`` from the length covariance ``(..., 6, 6)``.
+
+    ``Σ_platform = J⁻¹ Σ_L J⁻ᵀ`` (implicit-function theorem on ``L(T) = L``),
+    then ``Σ_tcp = Ad Σ_platform Adᵀ`` with ``Ad = Ad(T_platform_tcp⁻¹)``,
+    because ``T exp(ξ) T_pc = T T_pc exp(Ad(T_pc⁻¹) ξ)``.
+    """
+    return linear_tcp_covariance(np.linalg.inv(J_lengths_pose), length_covariance,
+                                 tcp_adjoint(T_platform_tcp))
 
 
 def _progress(n: int, enabled: bool):  # type: ignore[no-untyped-def]
@@ -34,29 +52,35 @@ def _progress(n: int, enabled: bool):  # type: ignore[no-untyped-def]
     return tqdm(total=n, unit="sample", unit_scale=True, mininterval=0.5, leave=False)
 
 
-def _check_units(estimator: PoseEstimator, recording: Recording) -> None:
+def check_accel_units(estimator: PoseEstimator, recording: Recording) -> None:
     """Refuse accelerometer columns whose rest level belongs to another unit.
 
     At rest (the first ``warmup_s``) a strut's accelerometer reads the gravity
     along the strut, ``c0`` (about 9.1 m/s² on the default machine): ``c0`` in
-    m/s², ``c0/g`` in g, ``zero_g_v + sensitivity·c0/g`` in V. The horizontal
-    strut's test (:func:`estimation.sensors.accelerometer.check_accelerometer_units`)
-    looks for the zero-g voltage, which an inclined strut never shows; here
-    the rest mean is compared with all three levels, and a mean closest to
-    another unit's level (and off its own by over 20 % of ``c0``) is an error.
+    m/s², ``c0/g`` in g, ``zero_g_v + sensitivity·c0/g`` in V. The rest mean
+    is compared with all three levels, and a mean closest to another unit's
+    level (and off its own by over 20 % of ``c0``) is an error. A mean near
+    ``-c0`` is a flipped axis.
     """
     rest = max(int(estimator.settings.warmup_s / recording.dt), 1)
     unit = estimator.settings.accel_units
     for i, spec in enumerate(estimator.settings.accelerometers):
-        c0 = float(estimator._c0[i])
+        c0 = float(estimator.state.c0[i])
         levels = {"m/s2": c0, "g": c0 / STANDARD_GRAVITY,
                   "V": spec.zero_g_v + spec.sensitivity_v_per_g * c0 / STANDARD_GRAVITY}
         mean = float(np.mean(recording.accels[:rest, i]))
         closest = min(levels, key=lambda name: abs(mean - levels[name]))
-        # The mismatch in m/s², whatever the column's unit.
-        mismatch = abs(mean - levels[unit]) * {
-            "m/s2": 1.0, "g": STANDARD_GRAVITY,
-            "V": STANDARD_GRAVITY / spec.sensitivity_v_per_g}[unit]
+        scale = {"m/s2": 1.0, "g": STANDARD_GRAVITY,
+                 "V": STANDARD_GRAVITY / spec.sensitivity_v_per_g}[unit]
+        mismatch = abs(mean - levels[unit]) * scale
+        flipped = {"m/s2": -c0, "g": -c0 / STANDARD_GRAVITY,
+                   "V": spec.zero_g_v - spec.sensitivity_v_per_g * c0 / STANDARD_GRAVITY}[unit]
+        if mismatch > 0.2 * abs(c0) and abs(mean - flipped) * scale < 0.2 * abs(c0):
+            raise DataError(
+                f"{recording.source}: column 'acc{i + 1}': rest mean {mean:.4g} {unit} is minus the "
+                f"gravity along strut {i + 1} ({levels[unit]:.4g} expected): the accelerometer "
+                "axis is flipped (mounted backwards?); negate the column"
+            )
         if closest != unit and mismatch > 0.2 * abs(c0):
             raise DataError(
                 f"{recording.source}: column 'acc{i + 1}': rest mean {mean:.4g} looks like "
@@ -67,40 +91,59 @@ def _check_units(estimator: PoseEstimator, recording: Recording) -> None:
 
 def run_recording(
     estimator: PoseEstimator, recording: Recording, *, smooth: bool = False,
-    progress: bool = False,
+    progress: bool = False, identify: bool | None = None,
 ) -> tuple[EstimatedTrajectory, EstimatedTrajectory | None]:
     """Estimate every sample of ``recording``: ``(causal, smoothed or None)``.
 
     See :meth:`PoseEstimator.run`; the smoothed estimate reuses the causal
     pass, so asking for both costs one pass and one smoothing.
     """
-    from hexapod.pipeline.estimator import EstimatedTrajectory, tcp_covariance
+    if not isinstance(recording, Recording):
+        raise DataError(f"recording: {recording!r}; expected a hexapod.io.Recording "
+                        "(read_recording(path))")
+    if len(recording) < 2:
+        raise DataError(f"{recording.source}: {len(recording)} sample(s); expected at least 2")
+    if smooth and estimator.settings.filter_mode != "full":
+        raise ConfigError("smooth: needs filter_mode 'full' (the steady filter keeps no "
+                          "covariance history)")
+    if identify is None:
+        identify = not estimator.settings.identified
+    if identify:
+        from hexapod.pipeline.identify import identify_machine
 
+        estimator.set_model(identify_machine(estimator.hexapod, recording, estimator.settings,
+                                             solver=estimator.solver, progress=progress))
     n = len(recording)
     estimator.set_dt(recording.dt)
-    poses = np.empty((n, 7))
-    platform = np.empty((n, 7))
+    poses, platform = np.empty((n, 7)), np.empty((n, 7))
     covariances = np.empty((n, 6, 6))
-    lengths = np.empty((n, 6))
-    variances = np.empty((n, 6))
-    nis = np.empty((n, 6))
+    lengths, variances, nis = np.empty((3, n, 6))
     flags = np.zeros(n, dtype=np.int64)
+    m = estimator.context.n
     if smooth:
-        if estimator.settings.filter_mode != "full":
-            raise ConfigError("smooth: needs filter_mode 'full' (the steady filter keeps no "
-                              "covariance history)")
-        m = estimator.models[0].dim_x
         x_prior, x_post = np.empty((2, 6, n, m))
         P_prior, P_post = np.empty((2, 6, n, m, m))
+        breaks = np.zeros((6, n), dtype=bool)
+        models: dict[int, int] = {}
+        table: list[np.ndarray] = []
+        F_index = np.zeros(n, dtype=np.int64)
     temps = recording.temperatures
     bar = _progress(n, progress)
+    state = estimator.state
     for k in range(n):
-        est = estimator.step(recording.t[k], recording.encoders[k], recording.accels[k],
-                             None if temps is None else temps[k])
+        sample = estimator.sample(recording.t[k], recording.encoders[k], recording.accels[k],
+                                  None if temps is None else temps[k])
+        est = estimator.step_sample(sample)
+        state = estimator.state
         if smooth:
-            bank = estimator.bank
-            x_prior[:, k], P_prior[:, k] = bank.x_prior, bank.P_prior
-            x_post[:, k], P_post[:, k] = bank.x, bank.P
+            x_prior[:, k], P_prior[:, k] = state.x_prior, state.P_prior
+            x_post[:, k], P_post[:, k] = state.x, state.P
+            key = id(state.model)
+            if key not in models:
+                models[key] = len(table)
+                table.append(state.model.F)  # type: ignore[union-attr]
+            F_index[k] = models[key]
+            breaks[:, k] = (state.rejections > 0) | state.restarted | ~sample.accel_ok
         poses[k] = se3_to_xyzquat(est.pose)
         platform[k] = se3_to_xyzquat(est.platform_pose)
         covariances[k] = est.covariance
@@ -109,7 +152,7 @@ def run_recording(
         nis[k] = est.nis
         flags[k] = est.flags
         if k == 0:
-            _check_units(estimator, recording)
+            check_accel_units(estimator, recording)
         if bar is not None and k % 1000 == 999:
             bar.update(1000)
     if bar is not None:
@@ -121,37 +164,34 @@ def run_recording(
                                  nis, flags)
     if not smooth:
         return causal, None
+    x_s, P_s = rts_smooth_arrays(x_prior, P_prior, x_post, P_post, np.stack(table),
+                                 F_index=F_index, breaks=breaks)
+    return causal, _smoothed_poses(estimator, recording, causal, x_s, P_s)
 
-    # ---- smoother: per group of struts sharing a model
-    x_s, P_s = np.empty_like(x_post), np.empty_like(P_post)
-    groups: dict[int, list[int]] = {}
-    for i, spec in enumerate(estimator.settings.filters):
-        groups.setdefault(next(j for j, s in enumerate(estimator.settings.filters) if s == spec),
-                          []).append(i)
-    for first, members in groups.items():
-        idx = np.array(members)
-        dummy = np.zeros((idx.size, n, 2))
-        run = FilterRun(x_prior=x_prior[idx], P_prior=P_prior[idx], x=x_post[idx],
-                        P=P_post[idx], y=dummy, S=np.zeros((idx.size, n, 2, 2)),
-                        used=dummy.astype(bool), gated=dummy.astype(bool), nis_channel=dummy)
-        x_s[idx], P_s[idx] = rts_smooth(estimator.models[first], run)
-    C_pos = np.stack([model.C[0] for model in estimator.models])
+
+def _smoothed_poses(estimator: PoseEstimator, recording: Recording, causal: EstimatedTrajectory,
+                    x_s: np.ndarray, P_s: np.ndarray) -> EstimatedTrajectory:
+    """FK and TCP covariance of the smoothed strut states ``(6, N, n)``, ``(6, N, n, n)``."""
+    n = len(recording)
+    C_pos = estimator.context.model(estimator.dt).C[:, 0]
     lengths_s = np.einsum("ij,ikj->ki", C_pos, x_s)
     variances_s = np.einsum("ij,ikjl,il->ki", C_pos, P_s, C_pos)
-    fk = estimator._solver.solve_batch(lengths_s, guess=platform)
+    fk = estimator.solver.solve_batch(lengths_s, guess=causal.platform_poses)
     ok = fk.ok
     platform_s = np.where(ok[:, None], fk.poses, np.nan)
     covariances_s = np.full((n, 6, 6), np.nan)
-    a, b = estimator.hexapod.geometry.base_anchors, estimator.hexapod.geometry.platform_anchors
+    g = estimator.hexapod.geometry
     if ok.any():
-        J = ik_jacobian(a, b, platform_s[ok])
-        Sigma_L = variances_s[ok][:, :, None] * np.eye(6)
-        covariances_s[ok] = tcp_covariance(J, Sigma_L, estimator._T_pc)
-    R, p = xyzquat_to_rt(np.where(ok[:, None], platform_s, estimator.hexapod.geometry.home_pose))
-    T_pc = estimator._T_pc
+        J = ik_jacobian(g.base_anchors, g.platform_anchors, platform_s[ok])
+        covariances_s[ok] = tcp_covariance(J, variances_s[ok][:, :, None] * np.eye(6),
+                                           g.T_platform_tcp)
+    R, p = xyzquat_to_rt(np.where(ok[:, None], platform_s, g.home_pose))
+    T_pc = g.T_platform_tcp
     tcp_s = rt_to_xyzquat(R @ T_pc.rotation, p + R @ T_pc.translation)
     tcp_s[~ok] = np.nan
-    flags_s = flags | np.where(ok, 0, int(PoseFlag.NO_POSE))
-    return causal, EstimatedTrajectory(recording.t, tcp_s, covariances_s, platform_s, lengths_s,
-                                       variances_s, nis, flags_s, smoothed=True)
+    flags_s = causal.flags | np.where(ok, 0, int(PoseFlag.NO_POSE))
+    return EstimatedTrajectory(recording.t, tcp_s, covariances_s, platform_s, lengths_s,
+                               variances_s, causal.nis, flags_s, smoothed=True)
 
+
+__all__ = ["check_accel_units", "run_recording", "tcp_covariance"]

@@ -16,7 +16,9 @@ from hexapod.io.recording import Recording
 from hexapod.model import Hexapod
 from hexapod.pipeline.accuracy import Accuracy, accuracy
 from hexapod.pipeline.batch import run_recording
-from hexapod.pipeline.estimator import EstimatedTrajectory, PoseEstimator
+from hexapod.pipeline.estimator import PoseEstimator
+from hexapod.pipeline.identify import MachineIdentification, identify_machine
+from hexapod.pipeline.results import EstimatedTrajectory
 from hexapod.pipeline.settings import EstimatorSettings
 from kinematics import rt_to_xyzquat, xyzquat_to_rt
 from kinematics.forward import ForwardSolver
@@ -45,12 +47,15 @@ class Evaluation:
         Row name -> :class:`Accuracy` (empty without a reference).
     skip
         Leading samples left out of the accuracy (the warm-up).
+    identification
+        The struts' models identified on the recording (None: a model was given).
     """
 
     encoder_poses: np.ndarray
     trajectories: dict[str, EstimatedTrajectory]
     table: dict[str, Accuracy]
     skip: int
+    identification: MachineIdentification | None = None
 
 
 def encoder_only_poses(
@@ -74,10 +79,13 @@ def evaluate(
     smooth: bool = True,
     ablation: bool = True,
     progress: bool = False,
+    identify: bool | None = None,
 ) -> Evaluation:
     """Run the estimates of :data:`ROWS` on ``recording`` (smoothed and no-coupling optional).
 
     With ``ablation`` both couplings are run; otherwise only ``settings.coupling``.
+    ``identify`` (default: when ``settings`` hold no identified model)
+    identifies the struts' models on the recording first, once for every row.
 
     The accuracy is computed when the recording has a reference; the first
     ``settings.warmup_s`` seconds are left out of it.
@@ -85,6 +93,11 @@ def evaluate(
     settings = EstimatorSettings() if settings is None else settings
     if solver is None:
         solver = ForwardSolver.from_model(hexapod.model, home=hexapod.geometry.home_pose)
+    identification = None
+    if identify if identify is not None else not settings.identified:
+        identification = identify_machine(hexapod, recording, settings, solver=solver,
+                                          progress=progress)
+        settings = identification.settings
     if ablation:
         variants = [(True, ""), (False, ", no coupling")]
     else:
@@ -93,7 +106,8 @@ def evaluate(
     for coupling, suffix in variants:
         estimator = PoseEstimator(hexapod, settings.with_changes(coupling=coupling),
                                   solver=solver)
-        causal, smoothed = run_recording(estimator, recording, smooth=smooth, progress=progress)
+        causal, smoothed = run_recording(estimator, recording, smooth=smooth, progress=progress,
+                                         identify=False)
         trajectories[f"fused, causal{suffix}"] = causal
         if smoothed is not None:
             trajectories[f"fused, smoothed{suffix}"] = smoothed
@@ -109,7 +123,7 @@ def evaluate(
                 traj = trajectories[name]
                 table[name] = accuracy(traj.poses, recording.reference, traj.covariances,
                                        skip=skip)
-    return Evaluation(encoder, trajectories, table, skip)
+    return Evaluation(encoder, trajectories, table, skip, identification)
 
 
 __all__ = ["ROWS", "Evaluation", "encoder_only_poses", "evaluate"]

@@ -1,19 +1,25 @@
-"""Settings of the six-strut pose estimator (an immutable description).
+"""Settings of the six-strut pose estimator (an immutable description), read from the model file.
 
-Per strut: the filter model (:class:`estimation.filters.models.StrutModelSpec`)
-and the accelerometer as the estimator knows it (nominal sensitivity, range,
-temperature coefficients: :class:`estimation.sensors.accelerometer.AccelerometerSpec`);
-these may differ strut by strut. For the whole machine: the accelerometer unit
-in the recording, the innovation gates, the initial uncertainty, and whether
-the gravity/centripetal coupling is removed (switching it off is the ablation
-the accuracy table shows).
+The ``[estimator]`` table of the machine model file maps one-to-one onto
+:class:`EstimatorSettings`: its machine-wide keys are the fields of that
+name, its :class:`~estimation.filters.models.StrutModelSpec` keys the strut
+model of all six struts, ``[estimator.strutN]`` the overrides of strut ``N``
+(what identification writes), ``[estimator.initial_std]`` the prior std per
+filter state. ``EstimatorSettings()`` is the shipped file's table
+(``hexapod/data/default.toml``): a *conservative* strut model that trusts the
+encoder and barely the accelerometer, because nothing about a particular
+machine may be assumed; the fusion beats the encoder once the struts'
+dynamics are identified from the machine's own data
+(:mod:`hexapod.pipeline.identify`).
 """
 
 from __future__ import annotations
 
+import functools
 import math
-from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields, replace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy import stats
@@ -27,39 +33,39 @@ if TYPE_CHECKING:
 
 #: Accelerometer units a recording may use.
 ACCEL_UNITS: tuple[str, ...] = ("m/s2", "V", "g")
+#: ``model_source`` of settings whose strut models nobody identified.
+CONSERVATIVE = "conservative"
+_N = 6
+_SPEC_KEYS = frozenset(f.name for f in fields(StrutModelSpec))
 
 
 def _six(value: object, kind: type, name: str) -> tuple:
-    items = (value,) * 6 if isinstance(value, kind) else tuple(value)  # type: ignore[arg-type]
-    if len(items) != 6 or not all(isinstance(item, kind) for item in items):
+    items = (value,) * _N if isinstance(value, kind) else tuple(value)  # type: ignore[arg-type]
+    if len(items) != _N or not all(isinstance(item, kind) for item in items):
         raise ConfigError(f"EstimatorSettings.{name}: expected one {kind.__name__} or six")
     return items
 
 
-def _default_filters() -> tuple[StrutModelSpec, ...]:
-    # The default machine's struts, as identified on it: modes at 26..31 Hz
-    # (leg 1..6). The nut's offset from the motor side is what the screw
-    # adds: backlash (±4 µm, held between reversals), the periodic lead error
-    # (4 µm amplitude at strut speed / lead: 0-7.5 Hz, about 3 Hz RMS on the
-    # default paths) and the slow cumulative lead error and thermal growth.
-    # Hence a critically damped 3 Hz process of 6 µm std (the first two alone
-    # give 4.7 µm; the slow terms grow with travel and time). Accuracy barely
-    # depends on this choice (an accelerometer cannot see the offset at these
-    # speeds); the TCP NEES does, and is consistent with it on the twin's four
-    # paths (benchmarks/bench_accuracy.py, docs/pipeline.md). Other fields: the
-    # strut filter's defaults.
-    return tuple(replace(StrutModelSpec(), mode_frequency_hz=26.0 + i, nut_std_m=6.0e-6,
-                         nut_frequency_hz=3.0, nut_damping=1.0) for i in range(6))
+@functools.lru_cache(maxsize=1)
+def _shipped_values() -> dict[str, Any]:
+    from hexapod.config import load_config
+
+    return settings_values(load_config())
+
+
+def _shipped(name: str) -> Any:
+    return field(default_factory=lambda: _shipped_values()[name])
 
 
 @dataclass(frozen=True)
 class EstimatorSettings:
-    """How the estimator treats each strut's sensors.
+    """How the estimator treats each strut's sensors (defaults: the shipped model file).
 
     Attributes
     ----------
     filters
-        Six :class:`StrutModelSpec` (one may be given for all six).
+        Six :class:`StrutModelSpec` (one may be given for all six): each
+        strut's model, identified or the conservative prior.
     accelerometers
         Six nominal :class:`AccelerometerSpec` (one for all six): the
         sensitivity and zero-g for unit conversion, the range for the
@@ -72,42 +78,49 @@ class EstimatorSettings:
     gate_probability
         Per-channel innovation gate: a reading whose NIS ``y²/S`` exceeds the
         χ²₁ quantile of this probability is rejected and flagged; ``None``
-        disables the gate. The innovations are heavy-tailed (backlash, lead
-        error), and one false rejection of the near-exact encoder can
-        cascade: on the twin's circle at 200 mm/s a gate of 1 − 1e-4 (NIS 15.1)
-        does, the default 1 − 1e-9 (NIS 37.3) does not (docs/pipeline.md, Accuracy).
+        disables the gate.
     max_rejections
         After this many consecutive rejected encoder readings on a strut the
-        filter accepts the next one (a real step, not a spike) and flags it.
+        filter stops trusting its own prediction: it re-starts that strut on
+        the encoder (a real step, not a spike) and flags it. The encoder is
+        the trusted sensor; a long run of rejections means the model, not the
+        encoder, is wrong.
     initial_std
         ``(state name, std)`` pairs: prior std of the strut filter's states
-        around their start values (encoder, rest, first accelerometer
-        reading), in the states' SI units; states not named get
-        ``initial_std_other``.
+        around their start values, in the states' SI units; states not named
+        get ``initial_std_other``.
     initial_std_other
-        Prior std of the other states (nut offset, deflection and their
-        rates: small at rest) [m or m/s].
+        Prior std of the other states [m or m/s].
     warmup_s
         Samples within this time of the start are flagged ``WARMUP`` [s].
     filter_mode
         ``"full"`` (time-varying Kalman filter, exact, needed for smoothing)
-        or ``"steady"`` (constant DARE gain, for the servo-rate stream); see
-        :mod:`hexapod.pipeline.strut_bank`.
+        or ``"steady"`` (constant DARE gain, for the servo-rate stream).
+    dt_tolerance
+        A time step within ``dt·(1 ± dt_tolerance)`` of the nominal period is
+        ordinary jitter; others are flagged ``TIME_IRREGULAR``. Every step is
+        discretised exactly with its own length either way.
+    max_gap_factor
+        A time step longer than this many nominal periods restarts the
+        filters (flagged ``RESTART``) instead of predicting across it.
+    model_source
+        Where the strut models come from: ``"conservative"`` (nobody
+        identified them) or the identification's source.
     """
 
-    filters: tuple[StrutModelSpec, ...] = field(default_factory=_default_filters)
-    accelerometers: tuple[AccelerometerSpec, ...] = field(
-        default_factory=lambda: (AccelerometerSpec.kistler_8304b2(),) * 6
-    )
-    accel_units: str = "m/s2"
-    coupling: bool = True
-    gate_probability: float | None = 1.0 - 1e-9
-    max_rejections: int = 20
-    initial_std: tuple[tuple[str, float], ...] = (
-        ("x_m", 3e-6), ("v_m", 1e-4), ("a_m", 1e-2), ("b_a", 3e-3))
-    initial_std_other: float = 1e-5
-    warmup_s: float = 0.2
-    filter_mode: str = "full"
+    filters: tuple[StrutModelSpec, ...] = _shipped("filters")
+    accelerometers: tuple[AccelerometerSpec, ...] = _shipped("accelerometers")
+    accel_units: str = _shipped("accel_units")
+    coupling: bool = _shipped("coupling")
+    gate_probability: float | None = _shipped("gate_probability")
+    max_rejections: int = _shipped("max_rejections")
+    initial_std: tuple[tuple[str, float], ...] = _shipped("initial_std")
+    initial_std_other: float = _shipped("initial_std_other")
+    warmup_s: float = _shipped("warmup_s")
+    filter_mode: str = _shipped("filter_mode")
+    dt_tolerance: float = _shipped("dt_tolerance")
+    max_gap_factor: float = _shipped("max_gap_factor")
+    model_source: str = _shipped("model_source")
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "filters", _six(self.filters, StrutModelSpec, "filters"))
@@ -118,10 +131,12 @@ class EstimatorSettings:
             raise ConfigError(
                 f"EstimatorSettings.accel_units: {self.accel_units!r}; expected one of {ACCEL_UNITS}"
             )
-        if self.gate_probability is not None and not 0.5 < self.gate_probability < 1.0:
+        if not isinstance(self.coupling, bool):
+            raise ConfigError(f"EstimatorSettings.coupling: {self.coupling!r}; expected true or false")
+        p = self.gate_probability
+        if p is not None and not (isinstance(p, (int, float)) and 0.5 < p < 1.0):
             raise ConfigError(
-                f"EstimatorSettings.gate_probability: {self.gate_probability!r}; "
-                "expected 0.5 < p < 1"
+                f"EstimatorSettings.gate_probability: {p!r}; expected 0.5 < p < 1 (or none)"
             )
         if not (isinstance(self.max_rejections, int) and self.max_rejections >= 1):
             raise ConfigError(
@@ -143,8 +158,20 @@ class EstimatorSettings:
             raise ConfigError(
                 f"EstimatorSettings.filter_mode: {self.filter_mode!r}; expected 'full' or 'steady'"
             )
-        if not (math.isfinite(self.warmup_s) and self.warmup_s >= 0):
-            raise ConfigError(f"EstimatorSettings.warmup_s: {self.warmup_s!r}; expected >= 0 s")
+        for name, low, high in (("warmup_s", 0.0, math.inf), ("dt_tolerance", 0.0, 0.5),
+                                ("max_gap_factor", 1.0, math.inf)):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and low <= value < high):
+                raise ConfigError(
+                    f"EstimatorSettings.{name}: {value!r}; expected a number in [{low}, {high})")
+        if not isinstance(self.model_source, str) or not self.model_source:
+            raise ConfigError(
+                f"EstimatorSettings.model_source: {self.model_source!r}; expected a non-empty string")
+
+    @property
+    def identified(self) -> bool:
+        """True when the strut models come from an identification (not the conservative prior)."""
+        return self.model_source != CONSERVATIVE
 
     @property
     def gate(self) -> float:
@@ -159,32 +186,93 @@ class EstimatorSettings:
         return np.diag([named.get(name, self.initial_std_other) ** 2 for name in state_names])
 
     @classmethod
-    def from_config(
-        cls, config: Config, *, filters: tuple[StrutModelSpec, ...] | None = None,
-        **changes: object,
-    ) -> EstimatorSettings:
-        """Settings from the project's TOML configuration (:func:`hexapod.config.load_config`).
-
-        Takes the per-strut accelerometers, the filter model (the same for
-        the six struts unless ``filters`` gives six), the gate, the bias prior
-        and the accelerometer unit; ``changes`` override any field.
-        """
-        f = config.filter
-        named = dict(cls.__dataclass_fields__["initial_std"].default)  # type: ignore[arg-type]
-        named["b_a"] = f.bias_std_m_s2
-        values: dict[str, object] = {
-            "filters": filters if filters is not None else (f.model,) * 6,
-            "accelerometers": tuple(config.accelerometers),
-            "accel_units": f.accel_units,
-            "gate_probability": f.gate_probability,
-            "initial_std": tuple(named.items()),
-        }
-        values.update(changes)
-        return cls(**values)  # type: ignore[arg-type]
+    def from_config(cls, config: Config, **changes: object) -> EstimatorSettings:
+        """Settings from a model file (:func:`hexapod.config.load_config`); ``changes`` override fields."""
+        return cls(**{**settings_values(config), **changes})  # type: ignore[arg-type]
 
     def with_changes(self, **changes: object) -> EstimatorSettings:
         """Return a copy with ``changes`` applied (e.g. ``coupling=False``)."""
         return replace(self, **changes)
 
+    def with_filters(self, filters: tuple[StrutModelSpec, ...], source: str) -> EstimatorSettings:
+        """Return a copy running the strut models ``filters`` (six), identified from ``source``."""
+        return replace(self, filters=filters, model_source=source)
 
-__all__ = ["ACCEL_UNITS", "EstimatorSettings"]
+    def to_table(self) -> dict[str, Any]:
+        """The ``[estimator]`` table of a model file that :meth:`from_config` reads back to ``self``.
+
+        Shared strut-model keys are those of strut 1; the other struts get
+        ``strutN`` sub-tables with the keys where they differ.
+        """
+        first = self.filters[0]
+        table: dict[str, Any] = {name: getattr(self, name) for name in _MACHINE_KEYS}
+        if table["gate_probability"] is None:
+            table["gate_probability"] = False
+        table.update({name: getattr(first, name) for name in sorted(_SPEC_KEYS)})
+        table["initial_std"] = dict(self.initial_std)
+        for i, spec in enumerate(self.filters[1:], start=2):
+            diff = {k: getattr(spec, k) for k in sorted(_SPEC_KEYS) if getattr(spec, k) != getattr(first, k)}
+            if diff:
+                table[f"strut{i}"] = diff
+        return table
+
+
+#: Keys of ``[estimator]`` that are machine-wide fields of :class:`EstimatorSettings`.
+_MACHINE_KEYS: tuple[str, ...] = ("accel_units", "coupling", "gate_probability", "max_rejections",
+                                  "initial_std_other", "warmup_s", "filter_mode", "dt_tolerance",
+                                  "max_gap_factor", "model_source")
+
+
+def settings_values(config: Config) -> dict[str, Any]:
+    """The :class:`EstimatorSettings` fields a model file's ``[estimator]`` table sets.
+
+    Raises :class:`ConfigError` naming ``estimator.KEY`` for an unknown key or
+    a bad value; every field must be present (the shipped file sets them all,
+    a user file inherits what it does not set).
+    """
+    table: Mapping[str, Any] = config.estimator
+    strut_tables = {f"strut{i}" for i in range(1, _N + 1)}
+    allowed = set(_MACHINE_KEYS) | _SPEC_KEYS | strut_tables | {"initial_std"}
+    unknown = sorted(set(table) - allowed)
+    if unknown:
+        extra = "; strut tables are strut1 ... strut6" if unknown[0].startswith("strut") else ""
+        raise ConfigError(f"estimator.{unknown[0]}: unknown key{extra}; expected some of "
+                          f"{sorted(set(_MACHINE_KEYS) | _SPEC_KEYS | {'initial_std', 'strutN'})}")
+    missing = [k for k in (*_MACHINE_KEYS, "initial_std") if k not in table]
+    if missing:
+        raise ConfigError(f"estimator.{missing[0]}: missing; expected it in the model file")
+    values: dict[str, Any] = {k: table[k] for k in _MACHINE_KEYS}
+    if values["gate_probability"] is False:
+        values["gate_probability"] = None
+    stds = table["initial_std"]
+    if not isinstance(stds, Mapping):
+        raise ConfigError(f"estimator.initial_std: {stds!r}; expected a table of state = std")
+    other = stds.get("other")
+    values["initial_std"] = tuple((k, v) for k, v in stds.items() if k != "other")
+    if other is not None:
+        values["initial_std_other"] = other
+    shared = {k: table[k] for k in _SPEC_KEYS if k in table}
+    filters = []
+    for i in range(1, _N + 1):
+        override = table.get(f"strut{i}", {})
+        where = f"estimator.strut{i}" if override else "estimator"
+        if not isinstance(override, Mapping):
+            raise ConfigError(f"estimator.strut{i}: {override!r}; expected a table of overrides")
+        bad = sorted(set(override) - _SPEC_KEYS)
+        if bad:
+            raise ConfigError(f"estimator.strut{i}.{bad[0]}: unknown key; expected some of "
+                              f"{sorted(_SPEC_KEYS)}")
+        try:
+            filters.append(StrutModelSpec(**{**shared, **override}))
+        except (ConfigError, TypeError, ValueError) as exc:
+            raise ConfigError(f"{where}: {exc}") from exc
+    values["filters"] = tuple(filters)
+    values["accelerometers"] = tuple(config.accelerometers)
+    try:
+        EstimatorSettings(**values)
+    except ConfigError as exc:
+        raise ConfigError(f"estimator: {exc}") from exc
+    return values
+
+
+__all__ = ["ACCEL_UNITS", "CONSERVATIVE", "EstimatorSettings", "settings_values"]

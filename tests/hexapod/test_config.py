@@ -21,16 +21,16 @@ def _write(tmp_path: Path, text: str) -> Path:
 def test_default_config_is_the_paper_bed() -> None:
     config = load_config()
     assert config.accelerometer == AccelerometerSpec.kistler_8304b2()
-    assert config.filter.model == StrutModelSpec()
+    assert config.strut_bed.model == StrutModelSpec()
     assert len(config.accelerometers) == len(config.encoders) == 6
     assert config.twin.move.stroke_m == 0.3
-    assert config.filter.accel_units == "m/s2"
+    assert config.strut_bed.accel_units == "m/s2"
 
 
 def test_user_file_overrides_only_its_keys(tmp_path: Path) -> None:
-    config = load_config(_write(tmp_path, "[filter]\nq_jerk = 7.0\n[twin.move]\nstroke_m = 0.1\n"))
-    assert config.filter.model.q_jerk == 7.0
-    assert config.filter.model.mode_frequency_hz == StrutModelSpec().mode_frequency_hz
+    config = load_config(_write(tmp_path, "[strut_bed]\nq_jerk = 7.0\n[twin.move]\nstroke_m = 0.1\n"))
+    assert config.strut_bed.model.q_jerk == 7.0
+    assert config.strut_bed.model.mode_frequency_hz == StrutModelSpec().mode_frequency_hz
     assert config.twin.move.stroke_m == 0.1
 
 
@@ -42,20 +42,20 @@ def test_per_strut_override(tmp_path: Path) -> None:
 
 
 def test_gate_can_be_switched_off(tmp_path: Path) -> None:
-    config = load_config(_write(tmp_path, "[filter]\ngate_probability = false\n"))
-    assert config.filter.gate_probability is None
+    config = load_config(_write(tmp_path, "[strut_bed]\ngate_probability = false\n"))
+    assert config.strut_bed.gate_probability is None
 
 
 @pytest.mark.parametrize("text, match", [
-    ("[filter]\nq_jrk = 1.0\n", r"filter.q_jrk: unknown key"),
-    ("[filter]\nq_jerk = -1.0\n", r"filter: StrutModelSpec.q_jerk: -1.0"),
-    ("[filter]\naccel_units = \"mV\"\n", r"filter.accel_units: 'mV'"),
+    ("[strut_bed]\nq_jrk = 1.0\n", r"strut_bed.q_jrk: unknown key"),
+    ("[strut_bed]\nq_jerk = -1.0\n", r"strut_bed: StrutModelSpec.q_jerk: -1.0"),
+    ("[strut_bed]\naccel_units = \"mV\"\n", r"strut_bed.accel_units: 'mV'"),
     ("[sensors.accelerometer]\nrange_g = 0\n", r"sensors.accelerometer.*range_g"),
     ("[sensors.encoder.strut7]\nnoise_m = 1e-7\n", r"sensors.encoder.strut7: unknown strut"),
     ("[sensors.laser]\nx = 1\n", r"sensors.laser: unknown sensor"),
     ("[filtre]\n", r"filtre: unknown section"),
     ("[twin.move]\nstroke_m = 0\n", r"twin.move.*stroke_m"),
-    ("[filter\n", r"not valid TOML"),
+    ("[strut_bed\n", r"not valid TOML"),
 ])
 def test_bad_config_names_the_key(tmp_path: Path, text: str, match: str) -> None:
     with pytest.raises(ConfigError, match=match):

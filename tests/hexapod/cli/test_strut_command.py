@@ -57,6 +57,6 @@ def test_volts_without_config_fail_cleanly(recording: Path, tmp_path: Path,
     assert "volts read as m/s^2" in capsys.readouterr().err
     assert not out.exists()
     config = tmp_path / "volts.toml"
-    config.write_text('[filter]\naccel_units = "V"\n')
+    config.write_text('[strut_bed]\naccel_units = "V"\n')
     assert main(["strut", str(volts), "--out", str(out), "--config", str(config)]) == 0
     assert out.exists()

@@ -6,8 +6,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from estimation.filters.models import StrutModelSpec
 from hexapod.model import Hexapod
-from hexapod.twin.hexapod_twin import TwinRun, simulate_hexapod
+from hexapod.pipeline import EstimatorSettings
+from hexapod.twin.hexapod_twin import HexapodTwinSpec, TwinRun, simulate_hexapod
 from hexapod.twin.toolpath import MotionLimits, concatenate, linear_move
 from kinematics.forward import ForwardSolver
 
@@ -32,3 +34,28 @@ def short_toolpath(hexapod: Hexapod):  # type: ignore[no-untyped-def]
 def short_run(hexapod: Hexapod, solver: ForwardSolver) -> TwinRun:
     """The twin along :func:`short_toolpath`, seed 3."""
     return simulate_hexapod(hexapod, short_toolpath(hexapod), seed=3, solver=solver)
+
+
+def twin_model(spec: HexapodTwinSpec | None = None) -> EstimatorSettings:
+    """Settings told the twin's true strut modes (what identification should find).
+
+    The other fields are the filter's nominal tuning for the twin's sensors:
+    accelerometer white noise, nut offset of a C5 screw with backlash.
+    """
+    spec = HexapodTwinSpec() if spec is None else spec
+    filters = tuple(StrutModelSpec(mode_frequency_hz=s.mode_frequency_hz,
+                                   mode_damping=s.mode_damping, nut_std_m=6e-6,
+                                   nut_frequency_hz=3.0, nut_damping=1.0) for s in spec.struts)
+    return EstimatorSettings().with_filters(filters, "the twin's true modes")
+
+
+@pytest.fixture(scope="session")
+def told() -> EstimatorSettings:
+    """:func:`twin_model` of the default twin."""
+    return twin_model()
+
+
+@pytest.fixture(scope="session")
+def toolpath_of():  # type: ignore[no-untyped-def]
+    """:func:`short_toolpath`, for tests that build their own machine."""
+    return short_toolpath

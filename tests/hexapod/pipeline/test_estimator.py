@@ -18,6 +18,7 @@ from hexapod.pipeline import (
     tcp_covariance,
 )
 from hexapod.pipeline.batch import run_recording
+from hexapod.pipeline.kernels import pose_kinematics
 from hexapod.twin.hexapod_twin import TwinRun
 from kinematics import ik_jacobian
 from kinematics.covariance import propagate_pose_covariance
@@ -36,8 +37,8 @@ def test_cached_jacobian_equals_kinematics(hexapod: Hexapod, solver: ForwardSolv
     est = PoseEstimator(hexapod, solver=solver)
     g = hexapod.geometry
     for pose in short_run.platform_poses[::500]:
-        est._set_pose(pose)
-        np.testing.assert_allclose(est._J, ik_jacobian(g.base_anchors, g.platform_anchors, pose),
+        J = pose_kinematics(est.context, pose).J
+        np.testing.assert_allclose(J, ik_jacobian(g.base_anchors, g.platform_anchors, pose),
                                    rtol=0, atol=1e-14)
 
 
@@ -56,7 +57,8 @@ def test_tcp_covariance_is_the_linear_law_of_kinematics(hexapod: Hexapod,
 
 
 def test_fused_beats_encoder_and_coupling_matters(hexapod: Hexapod, solver: ForwardSolver,
-                                                  short_run: TwinRun) -> None:
+                                                  short_run: TwinRun,
+                                                  told: EstimatorSettings) -> None:
     # Short-run version of benchmarks/bench_accuracy.py. Measured on this
     # seed: encoder 17.0 µm, fused causal 13.4, smoothed 13.3, causal
     # without coupling 14.4. The run is deterministic, so the bounds only
@@ -65,8 +67,8 @@ def test_fused_beats_encoder_and_coupling_matters(hexapod: Hexapod, solver: Forw
     rec = short_run.recording
     skip = 200  # the 0.2 s warm-up
     encoder = accuracy(encoder_only_poses(hexapod, rec, solver), rec.reference, skip=skip)
-    causal, smoothed = run_recording(PoseEstimator(hexapod, solver=solver), rec, smooth=True)
-    uncoupled = PoseEstimator(hexapod, EstimatorSettings(coupling=False), solver=solver).run(rec)
+    causal, smoothed = run_recording(PoseEstimator(hexapod, told, solver=solver), rec, smooth=True)
+    uncoupled = PoseEstimator(hexapod, told.with_changes(coupling=False), solver=solver).run(rec)
     fused = accuracy(causal.poses, rec.reference, causal.covariances, skip=skip)
     assert fused.position_rms_um <= 0.85 * encoder.position_rms_um
     assert accuracy(smoothed.poses, rec.reference, skip=skip).position_rms_um \
@@ -79,9 +81,9 @@ def test_fused_beats_encoder_and_coupling_matters(hexapod: Hexapod, solver: Forw
 
 
 def test_streaming_equals_batch(hexapod: Hexapod, solver: ForwardSolver,
-                                short_run: TwinRun) -> None:
+                                short_run: TwinRun, told: EstimatorSettings) -> None:
     rec = short_run.recording.slice(0, 400)
-    est = PoseEstimator(hexapod, solver=solver)
+    est = PoseEstimator(hexapod, told, solver=solver)
     batch = est.run(rec)
     est.set_dt(rec.dt)
     for k in (0, 1, 2):
@@ -94,10 +96,10 @@ def test_streaming_equals_batch(hexapod: Hexapod, solver: ForwardSolver,
 
 
 def test_steady_filter_converges_to_full(hexapod: Hexapod, solver: ForwardSolver,
-                                         short_run: TwinRun) -> None:
+                                         short_run: TwinRun, told: EstimatorSettings) -> None:
     rec = short_run.recording.slice(0, 1500)
-    full = PoseEstimator(hexapod, solver=solver).run(rec)
-    steady = PoseEstimator(hexapod, EstimatorSettings(filter_mode="steady"), solver=solver).run(rec)
+    full = PoseEstimator(hexapod, told, solver=solver).run(rec)
+    steady = PoseEstimator(hexapod, told.with_changes(filter_mode="steady"), solver=solver).run(rec)
     # After the prior's transient (~0.3 s) the gains agree; the remaining
     # difference is far below the 5 µm length error of either.
     late = slice(1000, None)
@@ -107,12 +109,12 @@ def test_steady_filter_converges_to_full(hexapod: Hexapod, solver: ForwardSolver
 
 
 def test_encoder_spike_is_gated_and_flagged(hexapod: Hexapod, solver: ForwardSolver,
-                                            short_run: TwinRun) -> None:
+                                            short_run: TwinRun, told: EstimatorSettings) -> None:
     rec = short_run.recording.slice(0, 1800)
     enc = rec.encoders.copy()
     enc[1500, 2] += 1e-3  # a 1 mm spike on leg 3
-    clean = PoseEstimator(hexapod, solver=solver).run(rec)
-    spiked = PoseEstimator(hexapod, solver=solver).run(_with(rec, encoders=enc))
+    clean = PoseEstimator(hexapod, told, solver=solver).run(rec)
+    spiked = PoseEstimator(hexapod, told, solver=solver).run(_with(rec, encoders=enc))
     expected = int(PoseFlag.ENCODER_REJECTED | PoseFlag.STRUT3)
     assert spiked.flags[1500] & expected == expected
     assert np.count_nonzero(spiked.flags[300:] & PoseFlag.ENCODER_REJECTED) == 1
@@ -121,12 +123,13 @@ def test_encoder_spike_is_gated_and_flagged(hexapod: Hexapod, solver: ForwardSol
 
 
 def test_saturated_accelerometer_is_flagged_and_skipped(hexapod: Hexapod, solver: ForwardSolver,
-                                                        short_run: TwinRun) -> None:
+                                                        short_run: TwinRun,
+                                                        told: EstimatorSettings) -> None:
     rec = short_run.recording.slice(0, 1200)
     acc = rec.accels.copy()
     limit = EstimatorSettings().accelerometers[1].range_m_s2
     acc[800:900, 1] = limit  # leg 2 pinned at +2 g for 0.1 s
-    out = PoseEstimator(hexapod, solver=solver).run(_with(rec, accels=acc))
+    out = PoseEstimator(hexapod, told, solver=solver).run(_with(rec, accels=acc))
     expected = int(PoseFlag.ACCEL_SATURATED | PoseFlag.STRUT2)
     assert np.all(out.flags[800:900] & expected == expected)
     assert not np.any(out.flags[300:800] & PoseFlag.ACCEL_SATURATED)
@@ -136,11 +139,12 @@ def test_saturated_accelerometer_is_flagged_and_skipped(hexapod: Hexapod, solver
 
 
 def test_strut_out_of_stroke_gives_flagged_rows_only(hexapod: Hexapod, solver: ForwardSolver,
-                                                     short_run: TwinRun) -> None:
+                                                     short_run: TwinRun,
+                                                     told: EstimatorSettings) -> None:
     rec = short_run.recording.slice(0, 1300)
     enc = rec.encoders.copy()
     enc[1000:1100, 3] = hexapod.geometry.length_max + 0.01  # leg 4 beyond its stroke
-    settings = EstimatorSettings(max_rejections=1)  # accept the jump at once
+    settings = told.with_changes(max_rejections=1)  # accept the jump at once
     out = PoseEstimator(hexapod, settings, solver=solver).run(_with(rec, encoders=enc))
     bad = (out.flags & PoseFlag.NO_POSE) != 0
     assert bad[1005:1095].all()
@@ -151,31 +155,31 @@ def test_strut_out_of_stroke_gives_flagged_rows_only(hexapod: Hexapod, solver: F
 
 
 def test_step_rejects_bad_input(hexapod: Hexapod, solver: ForwardSolver,
-                                short_run: TwinRun) -> None:
+                                short_run: TwinRun, told: EstimatorSettings) -> None:
     rec = short_run.recording
-    est = PoseEstimator(hexapod, solver=solver)
+    est = PoseEstimator(hexapod, told, solver=solver)
     est.step(rec.t[0], rec.encoders[0], rec.accels[0])
     bad = rec.accels[1].copy()
     bad[4] = np.nan
     with pytest.raises(DataError, match=r"accels\[4\] \(leg 5\): nan sample; expected finite"):
         est.step(rec.t[1], rec.encoders[1], bad)
-    with pytest.raises(DataError, match=r"t: step .* expected dt = 0.001 s"):
-        est.step(rec.t[2], rec.encoders[2], rec.accels[2])
+    with pytest.raises(DataError, match=r"t: 0.0 s after 0.0 s; expected a time after"):
+        est.step(rec.t[0], rec.encoders[2], rec.accels[2])
     with pytest.raises(DataError, match=r"encoders: shape \(5,\); expected \(6,\) m"):
         est.step(rec.t[1], rec.encoders[1][:5], rec.accels[1])
 
 
 def test_volts_read_as_m_s2_are_refused(hexapod: Hexapod, solver: ForwardSolver,
-                                        short_run: TwinRun) -> None:
+                                        short_run: TwinRun, told: EstimatorSettings) -> None:
     from estimation.sensors.accelerometer import acceleration_to_volts
 
     rec = short_run.recording.slice(0, 400)
     spec = EstimatorSettings().accelerometers[0]
     volts = _with(rec, accels=acceleration_to_volts(rec.accels, spec))
     with pytest.raises(DataError, match=r"column 'acc1': rest mean 3.4\d* looks like V"):
-        PoseEstimator(hexapod, solver=solver).run(volts)
-    as_volts = PoseEstimator(hexapod, EstimatorSettings(accel_units="V"), solver=solver).run(volts)
-    as_si = PoseEstimator(hexapod, solver=solver).run(rec)
+        PoseEstimator(hexapod, told, solver=solver).run(volts)
+    as_volts = PoseEstimator(hexapod, told.with_changes(accel_units="V"), solver=solver).run(volts)
+    as_si = PoseEstimator(hexapod, told, solver=solver).run(rec)
     np.testing.assert_allclose(as_volts.lengths, as_si.lengths, atol=1e-9)
 
 
@@ -187,13 +191,13 @@ def test_vectorised_accel_conversion_equals_per_strut(hexapod: Hexapod, solver: 
 
     est = PoseEstimator(hexapod, EstimatorSettings(accel_units=units), solver=solver)
     specs = est.settings.accelerometers
-    assert est._same_specs  # six equal specs: the vectorised branch
+    assert all(s == specs[0] for s in specs)  # six equal specs: the vectorised branch
     rng = np.random.default_rng(11)
     readings = rng.uniform(0.5, 4.5, 6) if units == "V" else rng.normal(0.0, 5.0, 6)
     temps = rng.uniform(15.0, 35.0, 6)
-    a, saturated = est._accel_si(readings, temps)
+    a, saturated = est.accelerations(readings, temps)
     si = [float(volts_to_acceleration(readings[i], specs[i])) if units == "V" else readings[i]
           for i in range(6)]
     expected = [float(compensate_temperature(si[i], temps[i], specs[i])) for i in range(6)]
     np.testing.assert_array_equal(a, expected)
-    np.testing.assert_array_equal(saturated, np.abs(si) >= est._range)
+    np.testing.assert_array_equal(saturated, np.abs(si) >= est.context.accel_range)

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
+import tomli_w
 from scipy import stats
 
 from hexapod.config import load_config
@@ -13,9 +15,14 @@ from hexapod.errors import ConfigError
 from hexapod.pipeline import EstimatorSettings
 
 
-def test_defaults_are_per_strut_and_gate_is_chi2_1() -> None:
+def test_defaults_are_the_shipped_file_and_conservative() -> None:
     settings = EstimatorSettings()
-    assert [f.mode_frequency_hz for f in settings.filters] == [26.0, 27.0, 28.0, 29.0, 30.0, 31.0]
+    # One source of truth: the shipped model file's [estimator] table.
+    assert EstimatorSettings.from_config(load_config()) == settings
+    assert not settings.identified and settings.model_source == "conservative"
+    # Nothing of the project's twin (modes 26..31 Hz) in the defaults.
+    assert len(set(settings.filters)) == 1
+    assert settings.filters[0].mode_frequency_hz >= 200.0
     assert settings.gate == pytest.approx(stats.chi2.ppf(1 - 1e-9, 1))
     assert EstimatorSettings(gate_probability=None).gate == np.inf
     P0 = settings.P0(("x_m", "v_m", "a_m", "e", "b_a"))
@@ -43,15 +50,48 @@ def test_bad_fields_are_named(changes: dict, message: str) -> None:
         EstimatorSettings(**changes)
 
 
-def test_from_config_takes_sensors_filter_and_units(tmp_path: Path) -> None:
+def test_from_config_takes_sensors_estimator_and_per_strut_models(tmp_path: Path) -> None:
     path = tmp_path / "machine.toml"
     path.write_text(
         "[sensors.accelerometer.strut3]\nbias_m_s2 = 0.02\n\n"
-        "[filter]\nmode_frequency_hz = 33.0\naccel_units = \"V\"\nbias_std_m_s2 = 0.005\n"
+        "[estimator]\nmode_frequency_hz = 33.0\naccel_units = \"V\"\n"
+        "model_source = \"identified on run.csv\"\n"
+        "[estimator.initial_std]\nb_a = 0.005\n"
+        "[estimator.strut5]\nmode_frequency_hz = 71.5\nmode_damping = 0.02\n"
     )
     settings = EstimatorSettings.from_config(load_config(path), coupling=False)
     assert settings.accelerometers[2].bias_m_s2 == 0.02
     assert settings.accelerometers[0].bias_m_s2 != 0.02
-    assert all(f.mode_frequency_hz == 33.0 for f in settings.filters)
-    assert settings.accel_units == "V" and not settings.coupling
+    assert [f.mode_frequency_hz for f in settings.filters] == [33.0] * 4 + [71.5, 33.0]
+    assert settings.filters[4].mode_damping == 0.02
+    assert settings.filters[0].mode_damping == EstimatorSettings().filters[0].mode_damping
+    assert settings.accel_units == "V" and not settings.coupling and settings.identified
     assert dict(settings.initial_std)["b_a"] == 0.005
+    assert dict(settings.initial_std)["x_m"] == dict(EstimatorSettings().initial_std)["x_m"]
+
+
+def test_to_table_round_trips_through_a_model_file(tmp_path: Path) -> None:
+    import tomllib
+
+    filters = tuple(replace(EstimatorSettings().filters[0], mode_frequency_hz=20.0 + 10 * i)
+                    for i in range(6))
+    settings = EstimatorSettings(gate_probability=None).with_filters(filters, "identified on x")
+    path = tmp_path / "machine.toml"
+    path.write_text(tomli_w.dumps({"estimator": settings.to_table()}))
+    assert tomllib.loads(path.read_text())["estimator"]["strut6"] == {"mode_frequency_hz": 70.0}
+    assert EstimatorSettings.from_config(load_config(path)) == settings
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("[estimator]\nmode_frequncy_hz = 3.0\n", r"estimator.mode_frequncy_hz: unknown key"),
+    ("[estimator.strut7]\nmode_frequency_hz = 3.0\n", r"estimator.strut7: unknown key; strut tables"),
+    ("[estimator.strut2]\nmode_frequency_hz = -3.0\n",
+     r"estimator.strut2: StrutModelSpec.mode_frequency_hz: -3.0"),
+    ("[estimator]\ngate_probability = 2.0\n", r"estimator: .*gate_probability: 2.0"),
+    ("[filter]\nq_jerk = 1.0\n", r"filter: unknown section; the single-strut bed's \[filter\] is now"),
+])
+def test_bad_estimator_tables_name_the_key(tmp_path: Path, text: str, message: str) -> None:
+    path = tmp_path / "machine.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=message):
+        load_config(path)

@@ -1,6 +1,6 @@
 """The estimator's common step as one compiled CasADi function.
 
-:meth:`hexapod.pipeline.estimator.PoseEstimator.step` written in numpy is
+:func:`hexapod.pipeline.kernels.numpy_step.numpy_step` is
 about forty small array operations, each costing microseconds of Python
 overhead. On a sample where nothing unusual happens (every channel passes its
 gate, no accelerometer saturates, the fused lengths stay in the stroke and the
@@ -28,7 +28,7 @@ the stroke, residual, condition number and jump within the solver's limits).
 Otherwise the caller discards the outputs and takes the numpy path, which
 raises or flags exactly as before. The model matrices, gate and limits are
 inputs too, so one library per geometry and mode serves every tuning and
-sample period. :mod:`hexapod.pipeline.fast_step` calls it from the estimator.
+sample period. :mod:`hexapod.pipeline.kernels.compiled_step` calls it from the estimator.
 """
 
 from __future__ import annotations
@@ -97,7 +97,7 @@ def step_layout(mode: str, n: int) -> StepLayout:
     inputs = _layout([*state, ("enc", 6), ("acc", 6), ("acc_raw", 6), *params])
     outputs = _layout([*state, ("x_prior", 6 * n), ("P_prior", 6 * n * n if mode == "full" else 0),
                        ("lengths", 6), ("rates", 6), ("length_cov", 36), ("nis", 6),
-                       ("cov", 36), ("kappa", 1), ("ok", 1)])
+                       ("cov", 36), ("kappa", 1), ("ok", 1), ("y", 6 * m), ("S_diag", 6 * m)])
     return StepLayout(inputs, outputs, sum(size for _, size in state))
 
 
@@ -157,7 +157,8 @@ def _strut_functions(mode: str, n: int) -> tuple[ca.Function, ca.Function]:
     """One strut's prediction and two-channel update as SX functions (mapped over the six).
 
     ``predict(x, P, F, Q, C) -> (x⁻, P⁻, L̇⁻)``; ``update(x⁻, P⁻, z, H, R | K, S⁻¹,
-    S_jj, C, gate) -> (x, P, NIS, gate_ok, L, L̇, var)``. Matrices are row-major
+    S_jj, C, gate) -> (x, P, NIS, gate_ok, L, L̇, var, y, S_jj)`` (the innovations and
+    their variances are what the consistency monitor watches). Matrices are row-major
     flat vectors; in steady mode the covariance arguments are absent.
     """
     m = N_CHANNELS
@@ -195,7 +196,7 @@ def _strut_functions(mode: str, n: int) -> tuple[ca.Function, ca.Function]:
     update = ca.Function(
         "strut_update", [xp, Pp_flat, z, H, *gains, C, gate],
         [x_post, ca.reshape(P_post.T, P_post.numel(), 1), ca.dot(y, S_inv @ y), gate_ok,
-         Cm[0, :] @ x_post, Cm[1, :] @ x_post, var])
+         Cm[0, :] @ x_post, Cm[1, :] @ x_post, var, y, S_diag])
     return predict, update
 
 
@@ -265,7 +266,7 @@ def build_step_function(anchors: ModelAnchors, mode: str, n: int,
     z = ca.vertcat(vec("enc").T, vec("acc").T - c.T)
     gains = [cols("R", m * m)] if full else [cols("K", n * m), cols("S_inv", m * m),
                                              cols("S_diag", m)]
-    x, P, nis, gate_ok, L, rates, var = update.map(6)(
+    x, P, nis, gate_ok, L, rates, var, y, S_diag = update.map(6)(
         xp, Pp, z, cols("H", m * n), *gains, cols("C", 2 * n), limits[2])
     if not full:
         var = vec("var").T
@@ -277,7 +278,8 @@ def build_step_function(anchors: ModelAnchors, mode: str, n: int,
         "J_inv": J_inv, "x_prior": ca.reshape(xp, 6 * n, 1),
         "P_prior": ca.reshape(Pp, Pp.numel(), 1), "lengths": L.T, "rates": rates.T,
         "length_cov": ca.reshape(ca.diag(var.T), 36, 1), "nis": nis.T, "cov": cov,
-        "kappa": kappa, "ok": ok,
+        "kappa": kappa, "ok": ok, "y": ca.reshape(y, 6 * m, 1),
+        "S_diag": ca.reshape(S_diag, 6 * m, 1),
     }
     # dense: the buffer interface writes only structural non-zeros (diag is sparse)
     out = ca.densify(ca.vertcat(*[flat[key] for key in lay.outputs]))

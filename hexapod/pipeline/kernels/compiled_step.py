@@ -1,0 +1,169 @@
+"""The estimator's common step through the compiled function of :mod:`~.step_function`.
+
+:func:`compiled_step` has the signature of
+:func:`~hexapod.pipeline.kernels.numpy_step.numpy_step` and the same numbers
+(a test holds them equal). It takes only the common case: a started filter,
+every accelerometer usable, and — decided inside the compiled function —
+every channel within its gate, the lengths in the stroke and FK converged.
+Otherwise it returns None *without touching the state*, and the numpy step
+takes the sample. The state goes into the function's input buffer and comes
+back from its output buffer at every call (two copies of ~500 floats), so
+the state object is the only place the estimator's state lives.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+from hexapod.io.results import PoseFlag
+from hexapod.pipeline.bank import BankModel
+from hexapod.pipeline.kernels.context import NEAR_SINGULAR_CONDITION, Sample, StepContext
+from hexapod.pipeline.kernels.step_function import N_CHANNELS, compiled_step_function, step_layout
+from hexapod.pipeline.results import PoseEstimate
+from hexapod.pipeline.state import EstimatorState
+
+#: ``nis_dof`` of a step that used both channels of every strut.
+_BOTH_CHANNELS = np.full(6, N_CHANNELS, dtype=np.int64)
+
+
+class CompiledStep:
+    """Buffers and calls of one compiled step function: scratch memory, one per estimator.
+
+    The input vector ``u`` and output vector ``y`` are fixed numpy arrays wired
+    to the function through CasADi's buffer interface (an ordinary CasADi call
+    costs ~20 µs of conversions). The model's matrices, gates and limits are
+    written into ``u`` only when the step's model, the start or the
+    accelerometer weights change.
+
+    Parameters
+    ----------
+    function
+        From :func:`~hexapod.pipeline.kernels.step_function.compiled_step_function`.
+    mode, n
+        Filter mode and number of filter states it was built for.
+    """
+
+    def __init__(self, function: ca.Function, mode: str, n: int) -> None:
+        self.mode = mode
+        self.layout = step_layout(mode, n)
+        self.u = np.zeros(self.layout.n_in)
+        self.y = np.zeros(self.layout.n_out)
+        self._buf, self._eval = function.buffer()
+        self._buf.set_arg(0, memoryview(self.u))
+        self._buf.set_res(0, memoryview(self.y))
+        self._x, self._P, self._pose, self._J_inv = (self.input(k) for k in ("x", "P", "pose", "J_inv"))
+        self.enc, self.acc, self.acc_raw = (self.input(k) for k in ("enc", "acc", "acc_raw"))
+        self._ok = self.layout.outputs["ok"][0]
+        P_shape = (6, n, n) if mode == "full" else (0,)
+        #: Views of the outputs: x⁻, x, P⁻, P, L, L̇, Σ_L, NIS, Σ_tcp, pose, J⁻¹, κ_F.
+        self.outputs = tuple(self.output(k).reshape(shape) for k, shape in (
+            ("x_prior", (6, n)), ("x", (6, n)), ("P_prior", P_shape), ("P", P_shape),
+            ("lengths", (6,)), ("rates", (6,)), ("length_cov", (6, 6)), ("nis", (6,)),
+            ("cov", (6, 6)), ("pose", (7,)), ("J_inv", (6, 6)), ("kappa", (1,))))
+        #: Views of the innovations ``(6, 2)`` and their variances ``(6, 2)``.
+        self.innovations = (self.output("y").reshape(6, N_CHANNELS),
+                            self.output("S_diag").reshape(6, N_CHANNELS))
+        self._loaded: tuple[int, BankModel, bytes] | None = None
+
+    def input(self, key: str) -> np.ndarray:
+        """The view of ``u`` holding input field ``key``."""
+        a, b = self.layout.inputs[key]
+        return self.u[a:b]
+
+    def output(self, key: str) -> np.ndarray:
+        """The view of ``y`` holding output field ``key``."""
+        a, b = self.layout.outputs[key]
+        return self.y[a:b]
+
+    def load(self, context: StepContext, state: EstimatorState, model: BankModel) -> None:
+        """Write the parameters of ``model`` and ``state``'s start and weights, if they changed."""
+        key = (state.epoch, model, state.r_accel_factor.tobytes())
+        if self._loaded is not None and self._loaded[0] == key[0] and self._loaded[1] is model \
+                and self._loaded[2] == key[2]:
+            return
+        solver = context.solver
+        values: dict[str, np.ndarray] = {"F": model.F, "H": model.H, "C": model.C}
+        if model.K is None:
+            R = model.R.copy()
+            R[:, 1, 1] *= state.r_accel_factor
+            values.update(Q=model.Q, R=R)
+        else:
+            values.update(K=model.K, S_inv=model.S_inv, S_diag=model.S_diag,
+                          var=model.steady_variances)
+        anchors = solver.anchors
+        stroke = np.concatenate([np.maximum(anchors.length_min, context.length_min),
+                                 np.minimum(anchors.length_max, context.length_max)])
+        limits = [model.dt, float(context.settings.coupling), context.gate, solver.residual_tol,
+                  solver.max_condition, *solver.max_jump]
+        values.update(c0=state.c0, range=context.accel_range, stroke=stroke,
+                      limits=np.array(limits), Ad=context.Ad_tcp_platform)
+        for name, value in values.items():
+            self.input(name)[:] = np.ravel(value)
+        self._loaded = key
+
+    def __call__(self, state: EstimatorState) -> bool:
+        """Evaluate on ``state`` and the sample in ``u``; True when the common case holds."""
+        self._x[:] = state.x.ravel()
+        if self.mode == "full":
+            self._P[:] = state.P.ravel()
+        self._pose[:] = state.pose
+        self._J_inv[:] = state.J_inv.ravel()
+        self._eval()
+        return bool(self.y[self._ok] == 1.0)
+
+
+def build_compiled_step(context: StepContext) -> CompiledStep | None:
+    """The compiled step of ``context``'s machine and filter mode, or None.
+
+    None when no C compiler works or the model is not one the function is
+    built for (two channels, the solver's anchors equal to the geometry's).
+    """
+    model = context.model(context.dt)
+    anchors = context.solver.anchors
+    usable = (model.H.shape[1] == N_CHANNELS
+              and np.array_equal(anchors.base_anchors, context.base_anchors)
+              and np.array_equal(anchors.platform_anchors, context.platform_anchors))
+    function = compiled_step_function(anchors, model.mode, model.n) if usable else None
+    return None if function is None else CompiledStep(function, model.mode, model.n)
+
+
+def compiled_step(kernel: CompiledStep, context: StepContext, state: EstimatorState,
+                  sample: Sample) -> tuple[EstimatorState, PoseEstimate] | None:
+    """:func:`~hexapod.pipeline.kernels.numpy_step.numpy_step` by the compiled function.
+
+    Returns None, with ``state`` untouched, where the numpy step must decide.
+    """
+    if state.k == 0 or sample.restart or not sample.accel_ok.all():
+        return None
+    model = context.model(sample.t - state.t)
+    kernel.load(context, state, model)
+    kernel.enc[:] = sample.encoders
+    kernel.acc[:] = sample.accels
+    kernel.acc_raw[:] = sample.accels
+    if not kernel(state):
+        return None
+    x_prior, x, P_prior, P, L, rates, length_cov, nis, cov, pose, J_inv, kappa = kernel.outputs
+    state.model = model
+    state.x_prior, state.x = x_prior.copy(), x.copy()
+    if model.K is None:
+        state.P_prior, state.P = P_prior.copy(), P.copy()
+    state.pose, state.J_inv = pose.copy(), J_inv.copy()
+    state.innovations, state.innovation_variances = (a.copy() for a in kernel.innovations)
+    state.rejections[:] = 0
+    state.restarted[:] = False
+    state.t = sample.t
+    state.k += 1
+    flags = sample.flags
+    if kappa[0] > NEAR_SINGULAR_CONDITION:
+        flags |= PoseFlag.NEAR_SINGULAR
+    platform = pin.XYZQUATToSE3(state.pose)
+    estimate = PoseEstimate(t=sample.t, pose=platform * context.T_platform_tcp,
+                            covariance=cov.copy(), platform_pose=platform, lengths=L.copy(),
+                            length_covariance=length_cov.copy(), length_rates=rates.copy(),
+                            nis=nis.copy(), nis_dof=_BOTH_CHANNELS.copy(), flags=int(flags))
+    return state, estimate
+
+
+__all__ = ["CompiledStep", "build_compiled_step", "compiled_step"]

@@ -1,0 +1,141 @@
+"""What the pose estimator returns: one estimate, a trajectory of them, and their flags."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from hexapod.io.results import PoseFlag, describe_flags
+
+#: Flag bits of each strut, leg 1..6.
+STRUT_BITS = np.array([int(PoseFlag.strut(i)) for i in range(6)], dtype=np.int64)
+
+
+def strut_flags(mask: np.ndarray, what: PoseFlag) -> int:
+    """``what`` with the bits of the struts where ``mask`` ``(6,)`` is True (0 if none)."""
+    if not mask.any():
+        return 0
+    return int(what) | int(np.bitwise_or.reduce(STRUT_BITS[mask]))
+
+
+@dataclass(frozen=True, eq=False)
+class PoseEstimate:
+    """The estimate at one sample.
+
+    Attributes
+    ----------
+    t
+        Sample time [s].
+    pose
+        ``T_base_tcp`` (the last good pose, held, when ``flags`` has ``NO_POSE``).
+    covariance
+        ``(6, 6)`` TCP pose covariance, local tangent ``[linear, angular]``
+        [m², m·rad, rad²] (infinite diagonal with ``NO_POSE``).
+    platform_pose
+        ``T_base_platform``.
+    lengths, length_covariance
+        ``(6,)`` fused strut-end lengths [m], ``(6, 6)`` their covariance [m²].
+    length_rates
+        ``(6,)`` fused strut-end rates [m/s].
+    nis
+        ``(6,)`` per-strut NIS of the channels used (χ² with ``nis_dof`` dof).
+    nis_dof
+        ``(6,)`` number of channels in each strut's update.
+    flags
+        :class:`~hexapod.io.results.PoseFlag` bits.
+    """
+
+    t: float
+    pose: pin.SE3
+    covariance: np.ndarray
+    platform_pose: pin.SE3
+    lengths: np.ndarray
+    length_covariance: np.ndarray
+    length_rates: np.ndarray
+    nis: np.ndarray
+    nis_dof: np.ndarray
+    flags: int
+
+    @property
+    def ok(self) -> bool:
+        """True unless the pose could not be computed at this sample."""
+        return not self.flags & PoseFlag.NO_POSE
+
+    @property
+    def T_base_tcp(self) -> pin.SE3:
+        """The TCP pose in the base frame (``pose``)."""
+        return self.pose
+
+    @property
+    def T_base_platform(self) -> pin.SE3:
+        """The platform pose in the base frame (``platform_pose``)."""
+        return self.platform_pose
+
+    @property
+    def P_tcp(self) -> np.ndarray:
+        """``(6, 6)`` covariance of ``T_base_tcp`` on its local tangent (``covariance``)."""
+        return self.covariance
+
+    def describe(self) -> str:
+        """The names of the flags set (``"OK"`` if none)."""
+        return describe_flags(self.flags)
+
+
+@dataclass(frozen=True, eq=False)
+class EstimatedTrajectory:
+    """A batch of estimates (``N`` samples).
+
+    Attributes
+    ----------
+    t
+        ``(N,)`` [s].
+    poses, covariances
+        ``(N, 7)`` TCP XYZQUAT and ``(N, 6, 6)`` covariances (NaN rows with ``NO_POSE``).
+    platform_poses
+        ``(N, 7)`` XYZQUAT of ``T_base_platform``.
+    lengths, length_variances
+        ``(N, 6)`` fused lengths [m] and their variances [m²].
+    nis
+        ``(N, 6)`` per-strut NIS (causal pass).
+    flags
+        ``(N,)`` int64 :class:`PoseFlag` bits.
+    smoothed
+        True when lengths and poses come from the RTS smoother.
+    """
+
+    t: np.ndarray
+    poses: np.ndarray
+    covariances: np.ndarray
+    platform_poses: np.ndarray
+    lengths: np.ndarray
+    length_variances: np.ndarray
+    nis: np.ndarray
+    flags: np.ndarray
+    smoothed: bool = False
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+    @property
+    def T_base_tcp(self) -> np.ndarray:
+        """``(N, 7)`` XYZQUAT of the TCP in the base frame (``poses``)."""
+        return self.poses
+
+    @property
+    def P_tcp(self) -> np.ndarray:
+        """``(N, 6, 6)`` TCP pose covariances (``covariances``)."""
+        return self.covariances
+
+    def flag_counts(self) -> dict[str, int]:
+        """Rows with each flag bit set, by name (bits never set are left out)."""
+        counts = {}
+        for flag in PoseFlag:
+            n = int(np.count_nonzero(self.flags & int(flag)))
+            if n and flag.name:
+                counts[flag.name] = n
+        return counts
+
+
+__all__ = ["STRUT_BITS", "EstimatedTrajectory", "PoseEstimate", "PoseFlag", "strut_flags"]
