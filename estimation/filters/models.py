@@ -19,6 +19,7 @@ what :func:`van_loan` returns for the same model.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -200,6 +201,12 @@ class StrutModelSpec:
         Encoder noise variance [m²] (quantisation: ``resolution²/12``).
     r_accel
         Accelerometer white-noise variance per sample [(m/s²)²].
+    accel_bandwidth_hz, accel_bandwidth_order
+        The accelerometer's own response: a Butterworth low-pass of this
+        −3 dB frequency [Hz] and order (1..4) between the strut end's
+        acceleration and the reading (its data sheet, ``AccelerometerSpec.
+        bandwidth_hz``); 0 leaves it out. A 300 Hz sensor lags a 140 Hz
+        mode by ~40°, which a model without it reads as a wrong mode.
     """
 
     mode_frequency_hz: float = 27.0
@@ -212,16 +219,62 @@ class StrutModelSpec:
     q_bias: float = 1e-6
     r_encoder: float = 0.5e-6**2 / 12
     r_accel: float = 1e-4
+    accel_bandwidth_hz: float = 0.0
+    accel_bandwidth_order: int = 2
 
     def __post_init__(self) -> None:
         for name in ("mode_frequency_hz", "q_jerk", "nut_frequency_hz", "nut_damping",
                      "r_encoder", "r_accel"):
             _positive(f"StrutModelSpec.{name}", getattr(self, name))
-        for name in ("mode_damping", "nut_std_m", "q_mode", "q_bias"):
+        for name in ("mode_damping", "nut_std_m", "q_mode", "q_bias", "accel_bandwidth_hz"):
             _positive(f"StrutModelSpec.{name}", getattr(self, name), allow_zero=True)
+        order = self.accel_bandwidth_order
+        if isinstance(order, bool) or not isinstance(order, int) or not 1 <= order <= 4:
+            raise ConfigError(f"StrutModelSpec.accel_bandwidth_order: {order!r}; expected 1..4")
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """Names of the model's states (:func:`strut_model`)."""
+        if self.accel_bandwidth_hz == 0.0:
+            return STRUT_STATES
+        return (*STRUT_STATES, *(f"s{k + 1}" for k in range(self.accel_bandwidth_order)))
 
 
 STRUT_STATES = ("x_m", "v_m", "a_m", "e", "e_dot", "d", "d_dot", "b_a")
+
+
+def _sensor_sections(order: int) -> list[float]:
+    """Damping ratios of the Butterworth sections of ``order`` (0.0 marks a first-order section)."""
+    zetas = [math.sin(math.pi * (2 * k + 1) / (2 * order)) for k in range(order // 2)]
+    return zetas + ([0.0] if order % 2 else [])
+
+
+def _add_sensor(A: np.ndarray, H: np.ndarray, w_c: float, order: int, u: np.ndarray) -> None:
+    """Write the accelerometer's Butterworth response into ``A`` and ``H`` (in place).
+
+    Sections in cascade, the first driven by the acceleration ``u·x`` (a row
+    over the states); each second-order section has states ``(y, ẏ/ω_c)``
+    and each first-order one ``y``, all in m/s², so the model stays well
+    scaled. The reading is the last section's ``y`` (plus the bias).
+    """
+    i = 8
+    drive = u
+    for zeta in _sensor_sections(order):
+        if zeta == 0.0:
+            A[i, :] += w_c * drive
+            A[i, i] -= w_c
+            out, i = i, i + 1
+        else:
+            A[i, i + 1] = w_c
+            A[i + 1, :] += w_c * drive
+            A[i + 1, i] -= w_c
+            A[i + 1, i + 1] = -2.0 * zeta * w_c
+            out, i = i, i + 2
+        drive = np.zeros(A.shape[0])
+        drive[out] = 1.0
+    H[1, :] = 0.0
+    H[1, out] = 1.0
+    H[1, 7] = 1.0
 
 
 def strut_model(spec: StrutModelSpec, dt: float) -> StateSpaceModel:
@@ -238,30 +291,46 @@ def strut_model(spec: StrutModelSpec, dt: float) -> StateSpaceModel:
     accelerometer ``-ω² d - 2ζω ḋ + b_a``. Outputs: strut-end position,
     velocity and acceleration.
 
+    With ``spec.accel_bandwidth_hz`` the accelerometer's own low-pass
+    response follows as states ``s1..sk`` (:func:`_add_sensor`), and the
+    accelerometer reads their output plus the bias.
+
     What no accelerometer can see: the slow part of ``e`` (cumulative lead
     error, the backlash offset held at rest) and thermal growth are static
     or slow, and an accelerometer is blind at DC, so they stay in the
     estimate; ``e``'s prior std only keeps that part bounded.
     """
     dt = _positive("dt", dt)
+    names = spec.state_names
+    n = len(names)
     w = 2 * np.pi * spec.mode_frequency_hz
     c = 2 * spec.mode_damping * w
     we = 2 * np.pi * spec.nut_frequency_hz
     ce = 2 * spec.nut_damping * we
     # Density giving e the stationary variance nut_std_m² (second-order process).
     q_e = spec.nut_std_m**2 * 2 * ce * we * we
-    A = np.zeros((8, 8))
+    A = np.zeros((n, n))
     A[0, 1] = A[1, 2] = A[3, 4] = A[5, 6] = 1.0
     A[4, 3], A[4, 4] = -we * we, -ce
     A[6, 2], A[6, 3], A[6, 4], A[6, 5], A[6, 6] = -1.0, we * we, ce, -w * w, -c
-    g_e = np.zeros(8)
+    g_e = np.zeros(n)
     g_e[4], g_e[6] = 1.0, -1.0
-    Qc = np.diag([0.0, 0.0, spec.q_jerk, 0.0, 0.0, 0.0, spec.q_mode, spec.q_bias])
+    Qc = np.diag(np.concatenate([[0.0, 0.0, spec.q_jerk, 0.0, 0.0, 0.0, spec.q_mode, spec.q_bias],
+                                 np.zeros(n - 8)]))
     Qc += q_e * np.outer(g_e, g_e)
+    acceleration = np.zeros(n)
+    acceleration[5], acceleration[6] = -w * w, -c
+    H = np.zeros((2, n))
+    H[0, 0] = 1.0
+    H[1, :] = acceleration
+    H[1, 7] = 1.0
+    if n > 8:
+        _add_sensor(A, H, 2 * np.pi * spec.accel_bandwidth_hz, spec.accel_bandwidth_order,
+                    acceleration)
     F, Q = van_loan(A, Qc, dt)
-    H = np.array([[1.0, 0, 0, 0, 0, 0, 0, 0], [0, 0, 0, 0, 0, -w * w, -c, 1.0]])
-    C = np.array([[1.0, 0, 0, 1.0, 0, 1.0, 0, 0], [0, 1.0, 0, 0, 1.0, 0, 1.0, 0],
-                  [0, 0, 0, 0, 0, -w * w, -c, 0]])
+    C = np.zeros((3, n))
+    C[0, [0, 3, 5]] = 1.0
+    C[1, [1, 4, 6]] = 1.0
+    C[2] = acceleration
     return StateSpaceModel(F=F, Q=Q, H=H, R=np.diag([spec.r_encoder, spec.r_accel]), C=C,
-                           dt=dt, state_names=STRUT_STATES,
-                           measurement_names=("encoder", "accel"))
+                           dt=dt, state_names=names, measurement_names=("encoder", "accel"))

@@ -21,6 +21,7 @@ COMMANDS: tuple[str, ...] = (
     "hexapod.cli.demo_command",
     "hexapod.cli.simulate_command",
     "hexapod.cli.estimate_command",
+    "hexapod.cli.identify_command",
     "hexapod.cli.view_command",
     "hexapod.cli.strut_command",
     "hexapod.cli.budget_command",

@@ -254,6 +254,10 @@ def settings_values(config: Config) -> dict[str, Any]:
     shared = {k: table[k] for k in _SPEC_KEYS if k in table}
     filters = []
     for i in range(1, _N + 1):
+        # The accelerometer's own response is the sensor's data sheet, not a tuning.
+        sensor = config.accelerometers[i - 1]
+        response = {"accel_bandwidth_hz": sensor.bandwidth_hz,
+                    "accel_bandwidth_order": min(sensor.bandwidth_order, 4)}
         override = table.get(f"strut{i}", {})
         where = f"estimator.strut{i}" if override else "estimator"
         if not isinstance(override, Mapping):
@@ -263,7 +267,7 @@ def settings_values(config: Config) -> dict[str, Any]:
             raise ConfigError(f"estimator.strut{i}.{bad[0]}: unknown key; expected some of "
                               f"{sorted(_SPEC_KEYS)}")
         try:
-            filters.append(StrutModelSpec(**{**shared, **override}))
+            filters.append(StrutModelSpec(**{**response, **shared, **override}))
         except (ConfigError, TypeError, ValueError) as exc:
             raise ConfigError(f"{where}: {exc}") from exc
     values["filters"] = tuple(filters)
