@@ -20,8 +20,8 @@ known to 1 ns; the position error of that rounding is below 1 nm at 1 m/s).
 Each channel is gated on its own NIS ``y_j² / S_jj`` (χ²₁). After
 ``max_rejections`` consecutive rejected encoder readings on a strut the next
 one is taken as a real step, not a spike: that strut's filter restarts from
-it (position = encoder, rates and offsets zero, accelerometer bias kept, prior
-covariance), and the sample is flagged.
+it (:func:`restart_states`: position = encoder, offsets zero, a prior wide on
+the motion), and the sample is flagged.
 """
 
 from __future__ import annotations
@@ -163,6 +163,27 @@ class BankUpdate:
     rejections: np.ndarray
 
 
+#: States a restart sets to zero: the nut offset and the deflection (and their rates).
+_RESET_ON_RESTART = ("e", "e_dot", "d", "d_dot")
+
+
+def restart_states(model: BankModel, x: np.ndarray, encoders: np.ndarray, mask: np.ndarray
+                   ) -> np.ndarray:
+    """``x`` ``(6, n)`` with the struts of ``mask`` restarted on their ``encoders`` [m].
+
+    The motor side jumps to the encoder and the nut offset and deflection to
+    zero; velocity, acceleration, bias and the sensor's states are kept: the
+    restart prior (:attr:`StepContext.P_restart`) is wide on the motion, so
+    they need not be right, and the strut may well be moving.
+    """
+    x = x.copy()
+    names = model.state_names
+    x[mask, names.index("x_m")] = encoders[mask]
+    for name in _RESET_ON_RESTART:
+        x[mask, names.index(name)] = 0.0
+    return x
+
+
 def bank_update(
     model: BankModel, x: np.ndarray, P: np.ndarray, z: np.ndarray, *, accel_ok: np.ndarray,
     gate: float, rejections: np.ndarray, max_rejections: int, P0: np.ndarray,
@@ -181,7 +202,7 @@ def bank_update(
     max_rejections
         After this many the encoder is re-accepted and the strut restarts on it.
     P0
-        ``(6, n, n)`` prior covariance of a restart.
+        ``(6, n, n)`` prior covariance of a restart (wide on the motion).
     r_accel_factor
         ``(6,)`` factor >= 1 on the accelerometer's measurement variance (the
         consistency monitor's de-weighting; full mode only), or None.
@@ -208,12 +229,7 @@ def bank_update(
     if resync.any():
         rejected[:, 0] &= ~resync
         rejections = np.where(resync, 0, rejections)
-        i_x, i_b = model.state_names.index("x_m"), model.state_names.index("b_a")
-        x = x.copy()
-        restart = np.zeros((int(resync.sum()), model.n))
-        restart[:, i_x] = z[resync, 0]
-        restart[:, i_b] = x[resync, i_b]
-        x[resync] = restart
+        x = restart_states(model, x, z[:, 0], resync)
         if model.K is None:
             P = P.copy()
             P[resync] = P0[resync]
@@ -270,5 +286,6 @@ __all__ = [
     "bank_predict",
     "bank_rates",
     "bank_update",
+    "restart_states",
     "step_key",
 ]

@@ -185,7 +185,8 @@ class PoseEstimator:
             if step > settings.max_gap_factor * self.dt:
                 restart = True
                 flags |= PoseFlag.TIME_IRREGULAR
-            elif abs(step - self.dt) > settings.dt_tolerance * self.dt:
+            elif abs(step - self.dt) > (settings.dt_tolerance + 1e-6) * self.dt:
+                # (1e-6: the timestamps' own rounding, as written in a file)
                 flags |= PoseFlag.TIME_IRREGULAR
         t0 = t if not state.started else state.t0
         if t - t0 < settings.warmup_s:

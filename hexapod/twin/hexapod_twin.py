@@ -81,11 +81,16 @@ class HexapodTwinSpec:
         Path-speed limits of the toolpaths [m/s, m/s², m/s³, rad/s, ...].
     accel_output
         Unit of the accelerometer columns: ``"m/s2"`` or ``"V"``.
+    sample_jitter_s
+        Timestamp jitter of the DAQ: each sample is taken up to this far
+        [s] from its nominal instant (uniform), in whole physics steps, as
+        an acquisition system without a hardware clock does; 0: regular.
     """
 
     struts: tuple[StrutBedSpec, ...] = field(default_factory=_default_struts)
     limits: MotionLimits = field(default_factory=MotionLimits)
     accel_output: str = "m/s2"
+    sample_jitter_s: float = 0.0
 
     def __post_init__(self) -> None:
         if len(self.struts) != 6:
@@ -100,6 +105,10 @@ class HexapodTwinSpec:
             raise ConfigError(
                 f"HexapodTwinSpec.accel_output: {self.accel_output!r}; expected 'm/s2' or 'V'"
             )
+        if not (math.isfinite(self.sample_jitter_s)
+                and 0 <= self.sample_jitter_s < 0.5 / self.sample_rate_hz):
+            raise ConfigError(f"HexapodTwinSpec.sample_jitter_s: {self.sample_jitter_s!r}; "
+                              f"expected 0 <= jitter < half the period {0.5 / self.sample_rate_hz} s")
 
     @property
     def sample_rate_hz(self) -> float:
@@ -194,6 +203,10 @@ def simulate_hexapod(
     L_cmd, _, _, _ = strut_rates(a, b, commanded.poses, P_dot)
     L_home = geometry.home_lengths
     rng = np.random.default_rng(seed)
+    # The DAQ's sampling instants (a separate stream: jitter leaves the noise as it was).
+    jitter = np.rint(np.random.default_rng([seed, 0x717]).uniform(
+        -spec.sample_jitter_s, spec.sample_jitter_s, n) / dt).astype(np.int64)
+    pick = np.clip(np.arange(n) * os_ + jitter, 0, t.size - 1)
     temperature = np.empty((6, t.size))
     lengths, lengths_dot, lengths_ddot = np.empty((3, t.size, 6))
     encoders = np.empty((n, 6))
@@ -204,7 +217,7 @@ def simulate_hexapod(
         lengths[:, i] = L_home[i] + end + growth
         lengths_dot[:, i] = end_v + strut.thermal_growth_m_per_k * strut.temperature_rate_k_per_s
         lengths_ddot[:, i] = end_a
-        reading = simulate_encoder(strut.encoder, motor[::os_][:n], rng)
+        reading = simulate_encoder(strut.encoder, motor[pick], rng)
         # Homing: the encoder is zeroed so that it reads the true length at
         # the first sample (the machine is calibrated at rest there). Without
         # it a static offset (half the backlash, the lead error at that
@@ -229,8 +242,7 @@ def simulate_hexapod(
             strut.accelerometer, t, axial[:, i], transverse_specific_force=transverse[:, i],
             temperature_c=temperature[i], rng=rng, output=spec.accel_output,
         )
-        accels[:, i] = reading[::os_][:n]
-    pick = slice(0, n * os_, os_)
+        accels[:, i] = reading[pick]
     R_p, p_p = xyzquat_to_rt(platform[pick])
     T_pc = geometry.T_platform_tcp
     tcp_true = rt_to_xyzquat(R_p @ T_pc.rotation, p_p + R_p @ T_pc.translation)

@@ -24,6 +24,10 @@ from kinematics import tcp_adjoint
 from kinematics.forward import ForwardSolver
 from kinematics.strut_motion import anchor_skews
 
+#: Prior std of the motion at a restart (mid-stream: the strut may be moving),
+#: bounds of any PKM strut: 1 m/s, 10 m/s². The encoder pins them in a few samples.
+RESTART_STD: dict[str, float] = {"v_m": 1.0, "a_m": 10.0}
+
 #: FK Jacobian condition number (Frobenius, as ``ForwardResult.condition``)
 #: above which a pose is flagged ``NEAR_SINGULAR``: 100× that of the default
 #: machine's home (12), 1 % of the limit at which the solver refuses (1e6).
@@ -82,7 +86,9 @@ class StepContext:
     accel_range
         ``(6,)`` reading magnitude at or above which an accelerometer is saturated [m/s²].
     P0
-        ``(6, n, n)`` prior covariance of a (re)start.
+        ``(6, n, n)`` prior covariance of the start (at rest).
+    P_restart
+        ``(6, n, n)`` prior covariance of a restart mid-stream (:data:`RESTART_STD`).
     gate
         NIS threshold of one channel.
     dt
@@ -101,6 +107,7 @@ class StepContext:
     length_max: np.ndarray
     accel_range: np.ndarray
     P0: np.ndarray
+    P_restart: np.ndarray
     gate: float
     dt: float
 
@@ -111,12 +118,17 @@ class StepContext:
         g = hexapod.geometry
         names = bank_model(settings.filters, dt).state_names
         P0 = np.broadcast_to(settings.P0(names), (6, len(names), len(names))).copy()
+        P_restart = P0.copy()
+        for name, std in RESTART_STD.items():
+            i = names.index(name)
+            P_restart[:, i, i] = max(P_restart[0, i, i], std**2)
         accel_range = np.array([s.range_m_s2 - 1.5 * s.lsb_m_s2 for s in settings.accelerometers])
         return cls(settings=settings, solver=solver, base_anchors=g.base_anchors,
                    platform_anchors=g.platform_anchors, b_skews=anchor_skews(g.platform_anchors),
                    T_platform_tcp=g.T_platform_tcp, Ad_tcp_platform=tcp_adjoint(g.T_platform_tcp),
                    home_pose=g.home_pose.copy(), length_min=np.full(6, g.length_min),
                    length_max=np.full(6, g.length_max), accel_range=accel_range, P0=P0,
+                   P_restart=P_restart,
                    gate=settings.gate, dt=float(dt))
 
     @property
@@ -164,4 +176,5 @@ def pose_kinematics(context: StepContext, pose: np.ndarray) -> PoseKinematics:
     return PoseKinematics(T, R, L, u, J, np.linalg.inv(J))
 
 
-__all__ = ["NEAR_SINGULAR_CONDITION", "PoseKinematics", "Sample", "StepContext", "pose_kinematics"]
+__all__ = ["NEAR_SINGULAR_CONDITION", "RESTART_STD", "PoseKinematics", "Sample", "StepContext",
+           "pose_kinematics"]

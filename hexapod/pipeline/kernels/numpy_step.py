@@ -33,6 +33,7 @@ from hexapod.pipeline.bank import (
     bank_predict,
     bank_rates,
     bank_update,
+    restart_states,
 )
 from hexapod.pipeline.kernels.context import (
     NEAR_SINGULAR_CONDITION,
@@ -53,13 +54,22 @@ _INFINITE.setflags(write=False)
 def start(context: StepContext, state: EstimatorState, sample: Sample) -> np.ndarray:
     """Start (or restart) the six filters on ``sample``; return the coupling of its update.
 
-    The pose is FK of the encoders from home (home if that fails); the
-    filters start at the encoder lengths, at rest, with the prior covariance.
-    On the first start the accelerometer bias starts at the reading less the
-    gravity along the strut (the machine is at rest); a restart keeps the
-    bias the filters had learnt.
+    The first start: the pose is FK of the encoders from home (home if that
+    fails); the filters start at the encoder lengths, at rest, the
+    accelerometer bias at the reading less the gravity along the strut, with
+    the prior covariance. A restart (after a time gap) keeps what the filters
+    learnt (:func:`~hexapod.pipeline.bank.restart_states`) under a prior wide
+    on the motion, and the pose as the FK warm start.
     """
-    first = state.k == 0
+    model = context.model(context.dt)
+    state.epoch += 1
+    state.model = model
+    state.rejections[:] = 0
+    if state.k > 0:
+        state.x = restart_states(model, state.x, sample.encoders, np.full(6, True))
+        state.P = model.P_steady.copy() if model.P_steady is not None else context.P_restart.copy()
+        state.x_prior, state.P_prior = state.x, state.P
+        return state.c0
     try:
         result = context.solver.solve(sample.encoders, guess=context.home_pose)
         pose = se3_to_xyzquat(result.pose)
@@ -68,21 +78,15 @@ def start(context: StepContext, state: EstimatorState, sample: Sample) -> np.nda
     kin = pose_kinematics(context, pose)
     state.pose, state.J_inv = pose, kin.J_inv
     c0 = coupling_from_twist_inputs(kin.R, kin.L, kin.u, kin.J_inv, context.b_skews, np.zeros(6))
-    model = context.model(context.dt)
     names = model.state_names
-    bias = state.x[:, names.index("b_a")].copy()
     x0 = np.zeros((6, model.n))
     x0[:, names.index("x_m")] = sample.encoders
-    x0[:, names.index("b_a")] = np.where(sample.accel_ok, sample.accels - c0, 0.0) if first else bias
-    if first:
-        state.t0 = sample.t
-        state.c0 = c0
-    state.epoch += 1
-    state.model = model
+    x0[:, names.index("b_a")] = np.where(sample.accel_ok, sample.accels - c0, 0.0)
+    state.t0 = sample.t
+    state.c0 = c0
     state.x = x0
     state.P = model.P_steady.copy() if model.P_steady is not None else context.P0.copy()
     state.x_prior, state.P_prior = state.x, state.P
-    state.rejections[:] = 0
     return state.c0
 
 
@@ -122,7 +126,7 @@ def numpy_step(context: StepContext, state: EstimatorState, sample: Sample
     z[:, 1] = sample.accels - c
     result = bank_update(model, state.x, state.P, z, accel_ok=sample.accel_ok, gate=context.gate,
                          rejections=state.rejections, max_rejections=context.settings.max_rejections,
-                         P0=context.P0, r_accel_factor=state.r_accel_factor,
+                         P0=context.P_restart, r_accel_factor=state.r_accel_factor,
                          encoder_gate=~state.mismatch)
     state.x, state.P, state.rejections = result.x, result.P, result.rejections
     state.innovations, state.innovation_variances = result.y, result.S_diag

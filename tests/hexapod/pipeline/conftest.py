@@ -20,14 +20,14 @@ def solver(hexapod: Hexapod) -> ForwardSolver:
     return ForwardSolver.from_model(hexapod.model, home=hexapod.geometry.home_pose)
 
 
-def short_toolpath(hexapod: Hexapod):  # type: ignore[no-untyped-def]
-    """Out and back: 30/20/-10 mm with a 0.6° tilt, 0.3 s rests; 2.6 s at 1 kHz."""
+def short_toolpath(hexapod: Hexapod, dt: float = 1e-4):  # type: ignore[no-untyped-def]
+    """Out and back: 30/20/-10 mm with a 0.6° tilt, 0.3 s rests; 2.6 s at 1 kHz (physics step ``dt``)."""
     g = hexapod.geometry
     home = g.T_base_home * g.T_platform_tcp
     goal = home * pin.SE3(pin.exp3(np.array([0.0, 0.01, 0.0])), np.array([0.03, 0.02, -0.01]))
     limits = MotionLimits(feed=0.1, accel=1.5, jerk=30.0)
-    return concatenate(linear_move(home, goal, limits, dt=1e-4, dwell=0.3),
-                       linear_move(goal, home, limits, dt=1e-4, dwell=0.3))
+    return concatenate(linear_move(home, goal, limits, dt=dt, dwell=0.3),
+                       linear_move(goal, home, limits, dt=dt, dwell=0.3))
 
 
 @pytest.fixture(scope="session")
