@@ -7,17 +7,45 @@ Public entry points::
     q = hexapod.configuration(pose)      # full Pinocchio configuration of a platform pose
 """
 
-from hexapod.errors import (
-    ConfigError,
-    DataError,
-    EstimationError,
-    GeometryError,
-    HexapodError,
-    KinematicsError,
-    ModelError,
-)
-from hexapod.geometry import HexapodGeometry
-from hexapod.model import Closure, Hexapod, shipped_urdf_path
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from hexapod.errors import (
+        ConfigError,
+        DataError,
+        EstimationError,
+        GeometryError,
+        HexapodError,
+        KinematicsError,
+        ModelError,
+    )
+    from hexapod.geometry import (
+        HexapodGeometry,
+    )
+    from hexapod.model import (
+        Closure,
+        Hexapod,
+        shipped_urdf_path,
+    )
+
+# Importing the package stays cheap (the command line's --help must not load the
+# whole numerical stack): each name is imported from its module on first use.
+_EXPORTS: dict[str, str] = {
+    "ConfigError": "hexapod.errors",
+    "DataError": "hexapod.errors",
+    "EstimationError": "hexapod.errors",
+    "GeometryError": "hexapod.errors",
+    "HexapodError": "hexapod.errors",
+    "KinematicsError": "hexapod.errors",
+    "ModelError": "hexapod.errors",
+    "HexapodGeometry": "hexapod.geometry",
+    "Closure": "hexapod.model",
+    "Hexapod": "hexapod.model",
+    "shipped_urdf_path": "hexapod.model",
+}
 
 __all__ = [
     "Closure",
@@ -32,3 +60,21 @@ __all__ = [
     "ModelError",
     "shipped_urdf_path",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        try:
+            return importlib.import_module(f"{__name__}.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"{__name__}.{name}":
+                raise
+            raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

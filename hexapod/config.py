@@ -199,13 +199,19 @@ def _merge(base: Mapping[str, Any], top: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _read_toml(path: Path) -> dict[str, Any]:
+    if path.is_dir():
+        raise ConfigError(f"{path}: is a folder; expected a TOML config file")
     try:
         with path.open("rb") as handle:
             return tomllib.load(handle)
     except FileNotFoundError as exc:
         raise ConfigError(f"{path}: no such config file") from exc
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: byte {exc.start} is not UTF-8; expected a UTF-8 TOML file") from exc
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML ({exc})") from exc
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror or exc})") from exc
 
 
 def load_config(path: str | os.PathLike[str] | None = None) -> Config:
@@ -219,9 +225,13 @@ def load_config(path: str | os.PathLike[str] | None = None) -> Config:
     Raises
     ------
     ConfigError
-        Missing or malformed file, unknown key, bad value (the message names
-        the key, e.g. ``filter.q_jerk``).
+        Not a path, a missing, unreadable or non-UTF-8 file, a folder,
+        malformed TOML, unknown key, bad value (the message names the key,
+        e.g. ``filter.q_jerk``).
     """
+    if path is not None and not isinstance(path, (str, os.PathLike)):
+        raise ConfigError(f"path: {type(path).__name__} {path!r:.60}; expected a TOML file path "
+                          f"(str or os.PathLike) or None")
     data = _read_toml(DEFAULT_CONFIG)
     if path is not None:
         data = _merge(data, _read_toml(Path(path)))

@@ -11,11 +11,13 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from hexapod.budget.report import run_study, write_report
-from hexapod.budget.spec import BudgetSpec
-from hexapod.config import load_config
-from hexapod.geometry import HexapodGeometry
+from hexapod.cli import _files
+
+if TYPE_CHECKING:
+    from hexapod.budget.spec import BudgetSpec
+    from hexapod.geometry import HexapodGeometry
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -34,12 +36,20 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def load_budget_config(path: Path | None) -> tuple[HexapodGeometry, BudgetSpec]:
     """Geometry and budget spec from a TOML file (``None``: the shipped defaults)."""
+    from hexapod.budget.spec import BudgetSpec
+    from hexapod.config import load_config
+
     config = load_config(path)
     return config.geometry, BudgetSpec.from_dict(config.budget, config=config)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the study and write the report; print where it went and the headline numbers."""
+    _files.check_output_folder(args.out, inputs=(args.config,))
+    if args.figures is not None:
+        _files.check_output_folder(args.figures, inputs=(args.config,), option="--figures")
+    from hexapod.budget.report import run_study, write_report
+
     geometry, spec = load_budget_config(args.config)
     if args.iso_twin:
         from hexapod.budget.iso_twin import TwinIsoSpec

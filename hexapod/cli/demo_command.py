@@ -12,17 +12,15 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
+from hexapod.cli import _files
 
-from hexapod.cli.estimate_command import write_trajectory
-from hexapod.errors import DataError, HexapodError
-from hexapod.io import write_recording
-from hexapod.model import Hexapod
-from hexapod.pipeline.accuracy import format_table, pose_errors
-from hexapod.pipeline.evaluation import Evaluation, evaluate
-from hexapod.twin.hexapod_twin import simulate_hexapod
-from hexapod.twin.toolpath import TOOLPATHS
+if TYPE_CHECKING:
+    import numpy as np
+
+    from hexapod.model import Hexapod
+    from hexapod.pipeline.evaluation import Evaluation
 
 DEMO_SEED = 2026
 DEMO_TOOLPATH = "circle"
@@ -36,8 +34,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "sensors, estimate the TCP pose, print the accuracy table and write poses, a plot "
         "and the viewer page into --out.")
     parser.add_argument("--out", type=Path, default=Path("demo-output"), help="output folder")
-    parser.add_argument("--toolpath", choices=TOOLPATHS, default=DEMO_TOOLPATH)
-    parser.add_argument("--seed", type=int, default=DEMO_SEED)
+    parser.add_argument("--toolpath", choices=_files.TOOLPATH_NAMES, default=DEMO_TOOLPATH)
+    parser.add_argument("--seed", type=_files.nonnegative_int, default=DEMO_SEED,
+                        help="seed of the sensor noise (0 <= seed < 2**32)")
     parser.add_argument("--no-viewer", action="store_true", help="skip the viewer page")
     parser.set_defaults(func=run)
 
@@ -46,9 +45,13 @@ def plot_errors(path: Path, t: np.ndarray, reference: np.ndarray, evaluation: Ev
                 *, key: str = "fused, causal") -> Path:
     """Write a PNG of the six TCP error components vs time with the fused ±2σ band."""
     import matplotlib
+    import numpy as np
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    from hexapod.io import atomic_write
+    from hexapod.pipeline.accuracy import pose_errors
 
     fused = evaluation.trajectories[key]
     err_enc = pose_errors(evaluation.encoder_poses, reference)
@@ -68,14 +71,17 @@ def plot_errors(path: Path, t: np.ndarray, reference: np.ndarray, evaluation: Ev
     axes[0, 0].legend(loc="upper right", fontsize=8)
     fig.suptitle("TCP error (local frame) vs time: reference = twin truth")
     fig.tight_layout()
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    tmp.replace(path)
+    try:
+        with atomic_write(path, "wb") as handle:
+            fig.savefig(handle, dpi=110, format="png")
+    finally:
+        plt.close(fig)
     return path
 
 
 def _viewer_page(hexapod: Hexapod, out: Path, poses: Path, recording: Path) -> str:
+    from hexapod.errors import HexapodError
+
     try:
         from hexapod.viewer import Viewer
         from hexapod.viewer.playback import animate, load_playback
@@ -93,14 +99,21 @@ def _viewer_page(hexapod: Hexapod, out: Path, poses: Path, recording: Path) -> s
 
 def run(args: argparse.Namespace) -> int:
     """Simulate, estimate, print the table and write the outputs."""
-    out: Path = args.out
+    out: Path = _files.check_output_folder(args.out)
+    from hexapod.errors import DataError
+    from hexapod.io import atomic_write, write_recording
+    from hexapod.model import Hexapod
+    from hexapod.pipeline.accuracy import format_table
+    from hexapod.pipeline.evaluation import evaluate
+    from hexapod.twin.hexapod_twin import simulate_hexapod
+
     out.mkdir(parents=True, exist_ok=True)
+    command = _files.command_line(args)
     hexapod = Hexapod.default()
     print(f"simulating the default machine: toolpath {args.toolpath}, seed {args.seed} ...")
     twin = simulate_hexapod(hexapod, args.toolpath, seed=args.seed)
     rec = twin.recording
-    rec_path = write_recording(out / "recording.csv", rec,
-                               header_comment=f"hexapod demo: {args.toolpath}, seed {args.seed}")
+    rec_path = write_recording(out / "recording.csv", rec, command=command)
     print(f"wrote {rec_path}: {len(rec)} samples, {rec.t[-1] - rec.t[0]:.2f} s")
     print("estimating (causal and smoothed, with and without coupling) ...")
     evaluation = evaluate(hexapod, rec, smooth=True, ablation=True)
@@ -108,11 +121,12 @@ def run(args: argparse.Namespace) -> int:
         raise DataError("demo: the simulated recording has no reference")
     table = format_table(evaluation.table)
     print(table)
-    (out / "accuracy.txt").write_text(table + "\n", encoding="utf-8")
-    poses = write_trajectory(out / "poses.csv", evaluation.trajectories["fused, causal"],
-                             "hexapod demo: fused, causal")
-    write_trajectory(out / "poses_smoothed.csv", evaluation.trajectories["fused, smoothed"],
-                     "hexapod demo: fused, smoothed")
+    with atomic_write(out / "accuracy.txt") as handle:
+        handle.write(table + "\n")
+    from hexapod.cli.estimate_command import write_trajectory
+
+    poses = write_trajectory(out / "poses.csv", evaluation.trajectories["fused, causal"], command)
+    write_trajectory(out / "poses_smoothed.csv", evaluation.trajectories["fused, smoothed"], command)
     png = plot_errors(out / "errors.png", rec.t, rec.reference, evaluation)
     print(f"wrote {poses}, {out / 'poses_smoothed.csv'}, {png}, {out / 'accuracy.txt'}")
     if not args.no_viewer:

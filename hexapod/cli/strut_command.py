@@ -4,15 +4,16 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
+from hexapod.cli import _files
 
-from estimation.filters.strut_filter import FusedStrut, fuse_strut
-from estimation.sensors.accelerometer import volts_to_acceleration
-from estimation.sensors.units import g_to_m_s2
-from hexapod.config import Config, load_config
-from hexapod.io.strut_recording import StrutRecording, read_strut_recording
-from hexapod.io.tables import write_table_atomic
+if TYPE_CHECKING:
+    import numpy as np
+
+    from estimation.filters.strut_filter import FusedStrut
+    from hexapod.config import Config
+    from hexapod.io.strut_recording import StrutRecording
 
 __all__ = ["add_parser", "error_table", "fuse_recording", "run"]
 
@@ -33,10 +34,29 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="TOML config (default: the shipped one)")
     parser.add_argument("--smooth", action="store_true",
                         help="offline Rauch-Tung-Striebel smoothing instead of the causal filter")
+    _files.add_unit_options(parser)
     parser.set_defaults(func=run)
 
 
+#: Column name -> (unit, description) of the fused output.
+FUSED_COLUMNS: dict[str, tuple[str, str]] = {
+    "t": ("s", "sample time"),
+    "position": ("m", "fused strut-end position"),
+    "velocity": ("m/s", "fused strut-end velocity"),
+    "acceleration": ("m/s2", "fused strut-end acceleration"),
+    "position_std": ("m", "standard deviation of position"),
+    "velocity_std": ("m/s", "standard deviation of velocity"),
+    "nis": ("", "normalised innovation squared of the encoder update"),
+    "flags": ("", "bits (see 'flags')"),
+}
+FUSED_FLAGS: dict[int, str] = {1: "encoder missing", 2: "encoder gated", 4: "accelerometer missing",
+                               8: "accelerometer saturated", 16: "accelerometer gated"}
+
+
 def _accel_m_s2(recording: StrutRecording, config: Config) -> np.ndarray:
+    from estimation.sensors.accelerometer import volts_to_acceleration
+    from estimation.sensors.units import g_to_m_s2
+
     accel = recording.accel
     units = config.filter.accel_units
     out = accel.copy()
@@ -51,6 +71,8 @@ def _accel_m_s2(recording: StrutRecording, config: Config) -> np.ndarray:
 def fuse_recording(recording: StrutRecording, config: Config, *, smooth: bool = False
                    ) -> FusedStrut:
     """Run :func:`~estimation.filters.fuse_strut` on a recording with a config's settings."""
+    from estimation.filters.strut_filter import fuse_strut
+
     return fuse_strut(recording.t, recording.encoder, _accel_m_s2(recording, config),
                       spec=config.filter.model, accelerometer=config.accelerometer,
                       temperature_c=recording.temperature,
@@ -60,6 +82,8 @@ def fuse_recording(recording: StrutRecording, config: Config, *, smooth: bool = 
 
 def error_table(recording: StrutRecording, fused: FusedStrut) -> str:
     """Text table: std of position [µm] and velocity [mm/s] error vs the reference."""
+    import numpy as np
+
     ref = recording.reference
     t = recording.t
     ok = np.isfinite(ref) & np.isfinite(recording.encoder)
@@ -79,15 +103,24 @@ def error_table(recording: StrutRecording, fused: FusedStrut) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Fuse, write atomically, print the summary (and the error table with a reference)."""
+    _files.check_output_file(args.out, inputs=(args.recording, args.config))
+    import numpy as np
+
+    from hexapod.config import load_config
+    from hexapod.io.metadata import make_metadata
+    from hexapod.io.strut_recording import read_strut_recording
+    from hexapod.io.tables import write_table_atomic
+
     config = load_config(args.config)
-    recording = read_strut_recording(args.recording)
+    recording = read_strut_recording(args.recording, time_units=args.time_units,
+                                     length_units=args.length_units)
     fused = fuse_recording(recording, config, smooth=args.smooth)
     write_table_atomic(args.out, {
         "t": fused.t, "position": fused.position, "velocity": fused.velocity,
         "acceleration": fused.acceleration, "position_std": fused.position_std,
         "velocity_std": fused.velocity_std, "nis": fused.nis, "flags": fused.flags,
-    }, header_comment="hexapod strut: fused strut-end motion (m, m/s, m/s^2); flags: "
-                      "1 enc missing, 2 enc gated, 4 acc missing, 8 acc saturated, 16 acc gated")
+    }, metadata=make_metadata("strut", FUSED_COLUMNS, command=_files.command_line(args),
+                              flags=FUSED_FLAGS))
     kind = "smoothed" if args.smooth else "filtered"
     print(f"wrote {args.out}: {fused.t.size} samples {kind}, {fused.n_gated} gated, "
           f"{int(np.count_nonzero(fused.flags))} flagged")

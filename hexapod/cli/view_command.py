@@ -6,9 +6,11 @@ import argparse
 import time
 from pathlib import Path
 
-from hexapod.model import Hexapod
-from hexapod.viewer import LOOPBACK_HOST, Viewer
-from hexapod.viewer.playback import animate, load_playback
+from hexapod.cli import _files
+
+#: The viewer's default address (``hexapod.viewer.server.LOOPBACK_HOST``, which a test holds
+#: equal), spelt out so that building the parser does not import meshcat.
+LOOPBACK_HOST = "127.0.0.1"
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -39,6 +41,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Load the files, build the animation, then serve it or write the page."""
+    if args.html is not None:
+        _files.check_output_file(args.html, option="--html", suffixes=(".html", ".htm"),
+                                 inputs=(args.results, args.reference, args.urdf))
+    from hexapod.model import Hexapod
+    from hexapod.viewer import Viewer
+    from hexapod.viewer.playback import animate, load_playback
+
     hexapod = Hexapod.from_urdf(args.urdf) if args.urdf is not None else Hexapod.default()
     playback = load_playback(args.results, args.reference, geometry=hexapod.geometry)
     for note in playback.notes:

@@ -1,5 +1,19 @@
-"""Files: recordings in, results out (CSV or ``.npz``, written atomically)."""
+"""Files: recordings in, results out (CSV or ``.npz``, written atomically, metadata beside).
 
+- :mod:`hexapod.io.tables`: named float columns on disk; tolerant reading (BOM,
+  quoted names, ``,`` ``;`` tab, ``#`` lines), header-first writing.
+- :mod:`hexapod.io.metadata`: the JSON sidecar ``<file>.json`` (or the
+  ``__metadata__`` entry of an ``.npz``): command, version, units, flags, ``extra``.
+- :mod:`hexapod.io.safe_write`: atomic writes, never onto an input; :class:`OutputError`.
+- :mod:`hexapod.io.recording`, :mod:`hexapod.io.results`: the two formats.
+- :mod:`hexapod.io.units`: unit sanity of a recording at the edge.
+
+Every public function raises the project's own errors
+(:class:`~hexapod.errors.DataError` for bad content,
+:class:`OutputError` for a file that cannot be written).
+"""
+
+from hexapod.io.metadata import make_metadata, read_metadata, sidecar_path
 from hexapod.io.recording import (
     ACCEL_COLUMNS,
     ENCODER_COLUMNS,
@@ -7,12 +21,15 @@ from hexapod.io.recording import (
     REQUIRED_COLUMNS,
     TEMPERATURE_COLUMNS,
     Recording,
+    TimeBase,
     check_time,
     read_recording,
     recording_from_columns,
+    recording_units,
     write_recording,
 )
 from hexapod.io.results import (
+    COVARIANCE_COLUMNS,
     LENGTH_COLUMNS,
     POSE_COLUMNS,
     RESULT_COLUMNS,
@@ -25,10 +42,13 @@ from hexapod.io.results import (
     stds_from_covariances,
     write_results,
 )
+from hexapod.io.safe_write import OutputError, atomic_write, check_output, check_output_folder
 from hexapod.io.tables import SUFFIXES, read_table, write_table_atomic
+from hexapod.io.units import check_units
 
 __all__ = [
     "ACCEL_COLUMNS",
+    "COVARIANCE_COLUMNS",
     "ENCODER_COLUMNS",
     "LENGTH_COLUMNS",
     "POSE_COLUMNS",
@@ -38,16 +58,26 @@ __all__ = [
     "STD_COLUMNS",
     "SUFFIXES",
     "TEMPERATURE_COLUMNS",
+    "OutputError",
     "PoseFlag",
     "PoseResults",
     "Recording",
+    "TimeBase",
+    "atomic_write",
+    "check_output",
+    "check_output_folder",
     "check_time",
+    "check_units",
     "describe_flags",
+    "make_metadata",
+    "read_metadata",
     "read_recording",
     "read_results",
     "read_table",
     "recording_from_columns",
+    "recording_units",
     "result_columns",
+    "sidecar_path",
     "stds_from_covariances",
     "write_recording",
     "write_results",

@@ -9,9 +9,13 @@ ref_qw`` (the reference pose base -> TCP: a laser tracker, or simulation truth).
 A recording that cannot be estimated honestly is rejected here with a
 :class:`~hexapod.errors.DataError` naming the file, the 1-based data row and
 the column: a missing column, a NaN or infinite cell, a time that does not
-increase (a duplicated row), or a time step far longer than the others (a
-dropped row). Sensor faults that leave the rest usable (a saturated
-accelerometer, an encoder spike, a strut out of its stroke) are not errors of
+increase (a duplicated row), a step much shorter than the others, or a gap
+longer than a configurable limit. Real acquisition data are irregular: steps
+within ``jitter`` (default ±5 %) of the median step are regular, and longer
+gaps up to ``max_gap_factor`` median steps (default 10) are accepted and
+reported in :attr:`Recording.notes` (see :func:`check_time`).
+Sensor faults that leave the rest usable (a saturated accelerometer, an encoder
+spike, a strut out of its stroke) are not errors of
 the file: the estimator flags those samples.
 """
 
@@ -19,12 +23,15 @@ from __future__ import annotations
 
 import functools
 import os
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from estimation.errors import DataError
+from hexapod.io.metadata import make_metadata
 from hexapod.io.tables import read_table, write_table_atomic
 
 ENCODER_COLUMNS: tuple[str, ...] = tuple(f"enc{i}" for i in range(1, 7))
@@ -35,8 +42,10 @@ REFERENCE_COLUMNS: tuple[str, ...] = tuple(
 )
 REQUIRED_COLUMNS: tuple[str, ...] = ("t", *ENCODER_COLUMNS, *ACCEL_COLUMNS)
 
-#: A time step longer than this many median steps is taken for a dropped row.
-DEFAULT_MAX_GAP_FACTOR = 1.5
+#: A step within this fraction of the median step is regular (timestamp jitter).
+DEFAULT_JITTER = 0.05
+#: A gap longer than this many median steps is an error (shorter ones are reported).
+DEFAULT_MAX_GAP_FACTOR = 10.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -59,6 +68,9 @@ class Recording:
     source
         Where the data came from (file name or ``"simulation"``), used in
         error messages.
+    notes
+        What the reader accepted but the user should know (gaps in the time
+        base), one line each.
     """
 
     t: np.ndarray
@@ -67,6 +79,7 @@ class Recording:
     temperatures: np.ndarray | None = None
     reference: np.ndarray | None = None
     source: str = "<memory>"
+    notes: tuple[str, ...] = field(default=(), compare=False)
 
     def __post_init__(self) -> None:
         n = np.shape(self.t)[0] if np.ndim(self.t) == 1 else -1
@@ -95,6 +108,11 @@ class Recording:
         """Median sample period [s]."""
         return float(np.median(np.diff(self.t))) if len(self) > 1 else float("nan")
 
+    @property
+    def steps(self) -> np.ndarray:
+        """``(N - 1,)`` per-sample time steps ``t[k + 1] - t[k]`` [s] (irregular in real data)."""
+        return np.diff(self.t)
+
     def slice(self, start: int, stop: int) -> Recording:
         """Return rows ``start:stop`` as a new recording."""
         pick = slice(start, stop)
@@ -105,6 +123,7 @@ class Recording:
             temperatures=None if self.temperatures is None else self.temperatures[pick],
             reference=None if self.reference is None else self.reference[pick],
             source=self.source,
+            notes=self.notes,
         )
 
     def to_columns(self) -> dict[str, np.ndarray]:
@@ -145,20 +164,81 @@ def _check_finite(table: dict[str, np.ndarray], names: list[str], source: str) -
             )
 
 
-def check_time(
-    t: np.ndarray, source: str = "<memory>", *, max_gap_factor: float | None = DEFAULT_MAX_GAP_FACTOR
-) -> None:
-    """Check that ``t`` [s], ``(N,)``, increases strictly and has no dropped sample.
+@dataclass(frozen=True)
+class TimeBase:
+    """What :func:`check_time` found in a time column.
 
-    Raises a :class:`DataError` naming the 1-based row of the first bad step:
-    a step <= 0 (non-increasing time or a duplicated row), or a step longer
-    than ``max_gap_factor`` times the median step (a dropped row; ``None``
-    skips this check, e.g. for recordings with an irregular time base).
+    Attributes
+    ----------
+    median_step
+        Median step [s].
+    max_jitter
+        Largest relative departure of a regular step from the median.
+    gaps
+        ``(row, step)`` of each accepted gap: the 1-based data row after the
+        gap and the step [s] before it.
     """
+
+    median_step: float
+    max_jitter: float
+    gaps: tuple[tuple[int, float], ...] = ()
+
+    def notes(self, source: str) -> tuple[str, ...]:
+        """One line describing the accepted gaps, or nothing."""
+        if not self.gaps:
+            return ()
+        row, step = max(self.gaps, key=lambda gap: gap[1])
+        return (f"{source}: {len(self.gaps)} gap(s) in column 't' accepted, the longest "
+                f"{step * 1e3:.6g} ms ({step / self.median_step:.3g} median steps) before row {row}",)
+
+
+def check_time(
+    t: np.ndarray,
+    source: str = "<memory>",
+    *,
+    jitter: float = DEFAULT_JITTER,
+    max_gap_factor: float | None = DEFAULT_MAX_GAP_FACTOR,
+) -> TimeBase:
+    """Check the time column ``t`` [s], ``(N,)``, of a recording.
+
+    Parameters
+    ----------
+    t
+        Sample times [s].
+    source
+        File name for the messages.
+    jitter
+        Steps within ``median · (1 ± jitter)`` are regular; a shorter step is
+        an error (an irregular or corrupted time base), a longer one a gap.
+    max_gap_factor
+        Gaps up to this many median steps are accepted and reported in the
+        returned :class:`TimeBase`; a longer one is an error. ``None`` accepts
+        any gap.
+
+    Returns
+    -------
+    TimeBase
+        The median step, the largest jitter seen and the accepted gaps.
+
+    Raises
+    ------
+    DataError
+        Naming the 1-based row of the first bad step: fewer than 2 rows, a
+        step <= 0 (time going backwards or a duplicated row), a step shorter
+        than ``median · (1 - jitter)``, a gap over ``max_gap_factor`` steps;
+        or a bad ``jitter``/``max_gap_factor``.
+    """
+    if not 0.0 <= jitter < 1.0:
+        raise DataError(f"jitter: {jitter!r}; expected 0 <= jitter < 1 (a fraction of the median step)")
+    if max_gap_factor is not None and not max_gap_factor >= 1.0 + jitter:
+        raise DataError(f"max_gap_factor: {max_gap_factor!r}; expected >= 1 + jitter = {1 + jitter:g}")
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1:
+        raise DataError(f"{source}: t has shape {t.shape}; expected (N,)")
     if t.shape[0] < 2:
         raise DataError(f"{source}: {t.shape[0]} row(s); expected at least 2 samples")
     steps = np.diff(t)
-    bad = np.flatnonzero(steps <= 0.0)
+    bad = np.flatnonzero(~(steps > 0.0))
     if bad.size:
         row = bad[0] + 2
         kind = "duplicated row" if steps[bad[0]] == 0.0 else "time goes backwards"
@@ -166,28 +246,49 @@ def check_time(
             f"{source}: row {row}, column 't': {float(t[row - 1])!r} s after {float(t[row - 2])!r} s "
             f"({kind}); expected strictly increasing time"
         )
+    median = float(np.median(steps))
+    ratio = steps / median
+    short = np.flatnonzero(ratio < 1.0 - jitter)
+    if short.size:
+        row = short[0] + 2
+        raise DataError(
+            f"{source}: row {row}, column 't': step {steps[short[0]] * 1e3:.6g} ms is "
+            f"{ratio[short[0]]:.3g}x the median {median * 1e3:.6g} ms; expected within "
+            f"±{jitter:.0%} of it (an irregular time base?)"
+        )
+    long = np.flatnonzero(ratio > 1.0 + jitter)
     if max_gap_factor is not None:
-        median = float(np.median(steps))
-        gaps = np.flatnonzero(steps > max_gap_factor * median)
-        if gaps.size:
-            row = gaps[0] + 2
+        over = long[ratio[long] > max_gap_factor]
+        if over.size:
+            row = over[0] + 2
             raise DataError(
-                f"{source}: row {row}, column 't': step {steps[gaps[0]] * 1e3:.6g} ms is "
-                f"{steps[gaps[0]] / median:.3g}x the median {median * 1e3:.6g} ms "
-                f"(dropped row?); expected at most {max_gap_factor}x"
+                f"{source}: row {row}, column 't': gap of {steps[over[0]] * 1e3:.6g} ms is "
+                f"{ratio[over[0]]:.3g}x the median step {median * 1e3:.6g} ms; expected at most "
+                f"{max_gap_factor:g}x (max_gap_factor)"
             )
+    regular = np.abs(ratio[np.abs(ratio - 1.0) <= jitter] - 1.0)
+    return TimeBase(
+        median_step=median,
+        max_jitter=float(regular.max()) if regular.size else 0.0,
+        gaps=tuple((int(k) + 2, float(steps[k])) for k in long),
+    )
 
 
 def recording_from_columns(
     table: dict[str, np.ndarray],
     source: str = "<memory>",
     *,
+    jitter: float = DEFAULT_JITTER,
     max_gap_factor: float | None = DEFAULT_MAX_GAP_FACTOR,
 ) -> Recording:
     """Build and check a :class:`Recording` from named ``(N,)`` columns.
 
-    Extra columns are ignored. See :func:`check_time` for ``max_gap_factor``.
+    Extra columns are ignored. See :func:`check_time` for ``jitter`` and
+    ``max_gap_factor``; accepted gaps are described in ``Recording.notes``.
     """
+    if not isinstance(table, Mapping):
+        raise DataError(f"{source}: table is a {type(table).__name__}; expected a mapping "
+                        f"column name -> (N,) array")
     missing = [name for name in REQUIRED_COLUMNS if name not in table]
     if missing:
         raise DataError(
@@ -201,7 +302,7 @@ def recording_from_columns(
     used += list(REFERENCE_COLUMNS) if reference is not None else []
     _check_finite(table, used, source)
     t = np.asarray(table["t"], dtype=float)
-    check_time(t, source, max_gap_factor=max_gap_factor)
+    time_base = check_time(t, source, jitter=jitter, max_gap_factor=max_gap_factor)
     if reference is not None:
         norms = np.linalg.norm(reference[:, 3:], axis=1)
         bad = np.flatnonzero(np.abs(norms - 1.0) > 1e-6)
@@ -217,11 +318,15 @@ def recording_from_columns(
         temperatures=temperatures,
         reference=reference,
         source=source,
+        notes=time_base.notes(source),
     )
 
 
 def read_recording(
-    path: str | os.PathLike[str], *, max_gap_factor: float | None = DEFAULT_MAX_GAP_FACTOR
+    path: str | os.PathLike[str],
+    *,
+    jitter: float = DEFAULT_JITTER,
+    max_gap_factor: float | None = DEFAULT_MAX_GAP_FACTOR,
 ) -> Recording:
     """Read and check a six-strut recording (``.csv`` or ``.npz``).
 
@@ -230,14 +335,44 @@ def read_recording(
     DataError
         Naming the file, the 1-based data row and the column: an unreadable
         cell, a missing column, NaN/inf, a non-increasing time or duplicated
-        row, a dropped row (see :func:`check_time`), a bad reference quaternion.
+        row, an irregular step or a long gap (see :func:`check_time`), a bad
+        reference quaternion.
     """
-    path = Path(path)
-    return recording_from_columns(read_table(path), path.name, max_gap_factor=max_gap_factor)
+    table = read_table(path)
+    return recording_from_columns(table, Path(path).name, jitter=jitter,
+                                  max_gap_factor=max_gap_factor)
+
+
+def recording_units(accel_unit: str = "m/s2") -> dict[str, tuple[str, str]]:
+    """Column name -> ``(unit, description)`` of the recording format (for the metadata)."""
+    units: dict[str, tuple[str, str]] = {"t": ("s", "sample time")}
+    units.update({c: ("m", f"strut {i + 1} length from the encoder")
+                  for i, c in enumerate(ENCODER_COLUMNS)})
+    units.update({c: (accel_unit, f"strut {i + 1} accelerometer output along the strut axis")
+                  for i, c in enumerate(ACCEL_COLUMNS)})
+    units.update({c: ("degC", f"strut {i + 1} sensor temperature")
+                  for i, c in enumerate(TEMPERATURE_COLUMNS)})
+    units.update({c: ("m" if i < 3 else "", "reference pose base -> TCP, XYZQUAT")
+                  for i, c in enumerate(REFERENCE_COLUMNS)})
+    return units
 
 
 def write_recording(
-    path: str | os.PathLike[str], recording: Recording, *, header_comment: str | None = None
+    path: str | os.PathLike[str],
+    recording: Recording,
+    *,
+    command: str | None = None,
+    accel_unit: str = "m/s2",
+    extra: Mapping[str, Any] | None = None,
 ) -> Path:
-    """Write ``recording`` atomically in the data-contract format; return the path."""
-    return write_table_atomic(path, recording.to_columns(), header_comment=header_comment)
+    """Write ``recording`` atomically in the data-contract format; return the path.
+
+    The metadata (sidecar ``<path>.json`` of a CSV, entry of an ``.npz``)
+    records ``command``, the units of every column (``accel_unit`` for
+    ``acc1..acc6``) and ``extra``.
+    """
+    columns = recording.to_columns()
+    units = recording_units(accel_unit)
+    metadata = make_metadata("recording", {name: units[name] for name in columns},
+                             command=command, extra=extra)
+    return write_table_atomic(path, columns, metadata=metadata)

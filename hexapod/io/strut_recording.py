@@ -10,6 +10,7 @@ import numpy as np
 
 from hexapod.errors import DataError
 from hexapod.io.tables import read_table
+from hexapod.io.units import LENGTH_SCALES, TIME_SCALES, check_time_unit
 
 __all__ = ["StrutRecording", "read_strut_recording"]
 
@@ -29,18 +30,34 @@ class StrutRecording:
     reference: np.ndarray | None = None
 
 
-def read_strut_recording(path: str | os.PathLike[str]) -> StrutRecording:
+def read_strut_recording(path: str | os.PathLike[str], *, time_units: str = "s",
+                         length_units: str = "m") -> StrutRecording:
     """Read a single-strut ``.csv`` or ``.npz`` recording.
 
     ``t`` must be finite; NaN in ``encoder`` or ``accel`` is kept as a
     missing sample (the filter skips and flags it). Unknown columns raise,
     so that a misspelt ``temperature`` is not silently ignored.
 
+    Parameters
+    ----------
+    path
+        The file.
+    time_units, length_units
+        Units of ``t`` (``"s"``, ``"ms"``, ``"us"``) and of ``encoder`` and
+        ``reference`` (``"m"``, ``"mm"``, ``"um"``), converted to SI here. A
+        time column that cannot be in ``time_units`` (see
+        :func:`hexapod.io.units.check_time_unit`) raises.
+
     Raises
     ------
     DataError
-        Missing file or column, unknown column, NaN time or temperature.
+        Missing file or column, unknown column, NaN time or temperature, an
+        implausible time unit, an unknown unit name.
     """
+    if time_units not in TIME_SCALES:
+        raise DataError(f"time_units: {time_units!r}; expected one of {tuple(TIME_SCALES)}")
+    if length_units not in LENGTH_SCALES:
+        raise DataError(f"length_units: {length_units!r}; expected one of {tuple(LENGTH_SCALES)}")
     path = Path(path)
     columns = read_table(path)
     missing = [name for name in REQUIRED if name not in columns]
@@ -56,6 +73,10 @@ def read_strut_recording(path: str | os.PathLike[str]) -> StrutRecording:
             row = int(np.argmax(~np.isfinite(columns[name])))
             raise DataError(f"{path}: row {row + 1}, column {name!r}: "
                             f"{columns[name][row]}; expected a finite value")
-    return StrutRecording(t=columns["t"], encoder=columns["encoder"], accel=columns["accel"],
+    t = columns["t"] * TIME_SCALES[time_units]
+    check_time_unit(t, source=str(path))
+    scale = LENGTH_SCALES[length_units]
+    reference = columns.get("reference")
+    return StrutRecording(t=t, encoder=columns["encoder"] * scale, accel=columns["accel"],
                           temperature=columns.get("temperature"),
-                          reference=columns.get("reference"))
+                          reference=None if reference is None else reference * scale)

@@ -1,7 +1,8 @@
 """Trajectory playback: result files in, meshcat animation (time slider) or live stepping out.
 
 A result file (``hexapod.io.read_results``: ``t``, the TCP pose, its six
-standard deviations, fused lengths ``l1..l6``, ``flags``) becomes a
+standard deviations, fused lengths ``l1..l6``, ``flags`` and the full pose
+covariance, diagonal for older files) becomes a
 :class:`Playback`; an optional reference (a recording's ``ref_*`` columns, or
 another result file's pose) is matched to its times by nearest sample. Rows
 flagged ``NO_POSE`` carry NaN poses by design: the viewer holds the last good
@@ -29,7 +30,16 @@ import pinocchio as pin
 
 from estimation.errors import DataError
 from hexapod.geometry import HexapodGeometry
-from hexapod.io import POSE_COLUMNS, REFERENCE_COLUMNS, PoseFlag, read_results, read_table
+from hexapod.io import (
+    COVARIANCE_COLUMNS,
+    POSE_COLUMNS,
+    REFERENCE_COLUMNS,
+    STD_COLUMNS,
+    PoseFlag,
+    read_results,
+    read_table,
+)
+from hexapod.io.results import COVARIANCE_INDICES
 from hexapod.viewer import scene
 from kinematics import strut_lengths
 
@@ -55,7 +65,8 @@ class Playback:
     has_pose : ndarray, shape (N,)
         Rows with a pose.
     covariances : ndarray, shape (N, 6, 6)
-        Diagonal pose covariances from the file's standard deviations [m², rad²].
+        Pose covariances [m², m·rad, rad²]: the file's full ``c_*`` columns,
+        or for an older file the diagonal of its standard deviations.
     references : ndarray, shape (N, 7), or None
         Reference ``T_base_tcp`` matched to ``t``.
     strut_values : ndarray, shape (N, 6), or None
@@ -172,8 +183,9 @@ def load_playback(
         raise DataError(f"{path.name}: no rows; expected at least one pose")
     no_pose = (res.flags & int(PoseFlag.NO_POSE)) != 0
     has_pose = ~no_pose
-    values = np.column_stack([res.poses, res.stds])
-    nan = _first_nan(values, has_pose, (*POSE_COLUMNS, "sx", "sy", "sz", "srx", "sry", "srz"))
+    upper = res.covariances[:, [i for i, _ in COVARIANCE_INDICES], [j for _, j in COVARIANCE_INDICES]]
+    values = np.column_stack([res.poses, res.stds, upper])
+    nan = _first_nan(values, has_pose, (*POSE_COLUMNS, *STD_COLUMNS, *COVARIANCE_COLUMNS))
     if nan is not None:
         raise DataError(
             f"{path.name}: row {nan[0] + 1}, column {nan[1]!r}: NaN on a row not flagged NO_POSE; "
@@ -186,8 +198,9 @@ def load_playback(
         raise DataError(f"{path.name}: row {row}, column 't': not increasing; "
                         f"expected strictly increasing times")
     poses = _unit_quaternions(res.poses, path.name, has_pose)
-    stds = np.where(has_pose[:, None], res.stds, 0.0)
-    covariances = np.einsum("ni,ij->nij", stds**2, np.eye(6))
+    # The full covariance draws the true (tilted) ellipsoid; an older file
+    # without the c_* columns gives diag(stds²) (read_results).
+    covariances = np.where(has_pose[:, None, None], res.covariances, 0.0)
     notes = []
     if no_pose.any():
         notes.append(f"{int(no_pose.sum())} of {len(res)} rows have no pose (NO_POSE); "

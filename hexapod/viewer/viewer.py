@@ -381,11 +381,12 @@ class Viewer:
 
     def save_html(self, path: str | os.PathLike[str]) -> Path:
         """Write :meth:`static_html` to ``path`` (works offline, no server needed to view)."""
+        from hexapod.io.safe_write import atomic_write
+
         path = Path(path)
         html = self.static_html()
-        tmp = path.with_name(f".{path.name}.tmp")
-        tmp.write_text(html, encoding="utf-8")
-        tmp.replace(path)
+        with atomic_write(path, "w") as handle:
+            handle.write(html)
         return path
 
     def close(self) -> None:

@@ -1,0 +1,174 @@
+"""What every sub-command does with files: check outputs first, read and convert inputs at the edge.
+
+This module is imported when the parser is built, so at module level it
+imports only the standard library (``hexapod --help`` must stay fast); the
+numerical stack is imported inside the functions that need it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Iterable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from hexapod.io import Recording
+    from hexapod.model import Hexapod
+
+__all__ = [
+    "TOOLPATH_NAMES",
+    "add_unit_options",
+    "check_output_file",
+    "check_output_folder",
+    "check_six_strut_units",
+    "command_line",
+    "convert_recording",
+    "gravity_along_struts",
+    "nonnegative_int",
+    "note",
+    "positive_float",
+]
+
+#: The twin's toolpaths (``hexapod.twin.toolpath.TOOLPATHS``, which a test holds equal),
+#: spelt out here so that building the parser does not import the twin.
+TOOLPATH_NAMES: tuple[str, ...] = ("circle", "helix", "moves", "sweep")
+LENGTH_UNITS: tuple[str, ...] = ("m", "mm", "um")
+TIME_UNITS: tuple[str, ...] = ("s", "ms", "us")
+
+
+def nonnegative_int(text: str) -> int:
+    """argparse type: an integer >= 0 (a seed)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 0 or value >= 2**32:
+        raise argparse.ArgumentTypeError(f"{value} out of range; expected 0 <= value < 2**32")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite float > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"{value!r}; expected a finite number > 0")
+    return value
+
+
+def add_unit_options(parser: argparse.ArgumentParser, *, lengths: bool = True) -> None:
+    """Add ``--time-units`` (and ``--length-units``): the recording's units, converted on reading."""
+    parser.add_argument("--time-units", choices=TIME_UNITS, default="s",
+                        help="unit of the recording's t column (converted to s on reading)")
+    if lengths:
+        parser.add_argument("--length-units", choices=LENGTH_UNITS, default="m",
+                            help="unit of the recording's encoder columns (converted to m)")
+
+
+def command_line(args: argparse.Namespace) -> str | None:
+    """The command line that ran, for the metadata of the files it writes."""
+    return getattr(args, "command_line", None)
+
+
+def note(message: str) -> None:
+    """Print one ``note:`` line on stderr (what was accepted but should be known)."""
+    print(f"note: {message}", file=sys.stderr)
+
+
+def _sidecar(path: Path) -> Path | None:
+    from hexapod.io.metadata import sidecar_path
+
+    return sidecar_path(path) if path.suffix.lower() == ".csv" else None
+
+
+def check_output_file(
+    path: Path,
+    *,
+    inputs: Iterable[os.PathLike[str] | str | None] = (),
+    option: str = "--out",
+    suffixes: tuple[str, ...] | None = (".csv", ".npz"),
+    companions: Iterable[Path] = (),
+) -> Path:
+    """Check before computing that ``path`` (its JSON sidecar and ``companions``) may be written.
+
+    Raises
+    ------
+    OutputError
+        As :func:`hexapod.io.safe_write.check_output`, for the file or a companion.
+    """
+    from hexapod.io.safe_write import check_output
+
+    inputs = [source for source in inputs if source is not None]
+    target = check_output(path, inputs=inputs, option=option, suffixes=suffixes)
+    extra = [*companions]
+    side = _sidecar(target) if suffixes is not None and ".csv" in suffixes else None
+    if side is not None:
+        extra.append(side)
+    for companion in extra:
+        check_output(companion, inputs=inputs, option=f"{option} (writes {companion.name})")
+    return target
+
+
+def check_output_folder(
+    path: Path, *, inputs: Iterable[os.PathLike[str] | str | None] = (), option: str = "--out"
+) -> Path:
+    """Check before computing that ``path`` is or can be made a writable folder, not an input."""
+    from hexapod.io.safe_write import check_output_folder as check
+
+    return check(path, inputs=[source for source in inputs if source is not None], option=option)
+
+
+def convert_recording(recording: Recording, *, time_units: str = "s",
+                      length_units: str = "m") -> Recording:
+    """``recording`` with ``t`` and the encoders converted to s and m (unchanged if already)."""
+    from hexapod.io import Recording, check_time
+    from hexapod.io.units import LENGTH_SCALES, TIME_SCALES
+
+    if time_units == "s" and length_units == "m":
+        return recording
+    t = recording.t * TIME_SCALES[time_units]
+    # The gap notes were worded in the file's unit; say them again in seconds.
+    notes = check_time(t, recording.source, max_gap_factor=None).notes(recording.source)
+    return Recording(t=t, encoders=recording.encoders * LENGTH_SCALES[length_units],
+                     accels=recording.accels, temperatures=recording.temperatures,
+                     reference=recording.reference, source=recording.source, notes=notes)
+
+
+def gravity_along_struts(hexapod: Hexapod) -> np.ndarray:
+    """``(6,)`` rest reading of each axial accelerometer at the home pose [m/s²]: ``-u_i·g``."""
+    import numpy as np
+
+    from kinematics import GRAVITY_BASE, strut_directions
+
+    g = hexapod.geometry
+    u = strut_directions(g.base_anchors, g.platform_anchors, g.home_pose)
+    return -np.einsum("ij,j->i", u, np.asarray(GRAVITY_BASE, dtype=float))
+
+
+def check_six_strut_units(recording: Recording, hexapod: Hexapod, *, accel_units: str,
+                          accelerometers: Any = None) -> None:
+    """Unit sanity of a six-strut recording for ``hexapod`` (see :mod:`hexapod.io.units`)."""
+    import numpy as np
+
+    from hexapod.io.units import check_units
+
+    volts = None
+    if accelerometers is not None:
+        from estimation.sensors.accelerometer import volts_to_acceleration
+
+        specs = tuple(accelerometers)
+
+        def volts(levels: np.ndarray) -> np.ndarray:
+            return np.array([float(volts_to_acceleration(v, s)) for v, s in zip(levels, specs,
+                                                                                  strict=True)])
+    g = hexapod.geometry
+    check_units(recording.t, recording.encoders, recording.accels,
+                stroke=(g.length_min, g.length_max), gravity_along_struts=gravity_along_struts(hexapod),
+                accel_units=accel_units, volts_to_m_s2=volts, source=recording.source)
