@@ -54,6 +54,8 @@ FUSED_FLAGS: dict[int, str] = {1: "encoder missing", 2: "encoder gated", 4: "acc
 
 
 def _accel_m_s2(recording: StrutRecording, config: Config) -> np.ndarray:
+    import numpy as np
+
     from estimation.sensors.accelerometer import volts_to_acceleration
     from estimation.sensors.units import g_to_m_s2
 

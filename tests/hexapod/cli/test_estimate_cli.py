@@ -9,6 +9,7 @@ import pytest
 
 from hexapod.cli.main import main
 from hexapod.io import (
+    COVARIANCE_COLUMNS,
     RESULT_COLUMNS,
     read_recording,
     read_results,
@@ -43,11 +44,11 @@ def test_estimate_writes_results_and_prints_the_table(
     for row in ("encoder only (FK)", "fused, causal", "fused, smoothed",
                 "fused, causal, no coupling", "TCP NEES"):
         assert row in text
-    assert list(read_table(out)) == list(RESULT_COLUMNS)
+    assert list(read_table(out)) == [*RESULT_COLUMNS, *COVARIANCE_COLUMNS]
     results = read_results(out)
     assert len(results) == len(read_recording(recording_csv))
     assert np.isfinite(results.poses).all() and (results.stds > 0).all()
-    assert list(tmp_path.iterdir()) == [out]  # no temporary file left behind
+    assert sorted(tmp_path.iterdir()) == [out, out.with_name("poses.csv.json")]  # no temporary file left
 
 
 @pytest.mark.parametrize(

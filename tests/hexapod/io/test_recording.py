@@ -101,15 +101,27 @@ def test_time_going_backwards(tmp_path: Path) -> None:
         read_recording(_write_modified(tmp_path, swap))
 
 
-def test_dropped_row(tmp_path: Path) -> None:
+def test_dropped_row_is_accepted_and_reported(tmp_path: Path) -> None:
     def drop(columns: dict[str, np.ndarray]) -> None:
         for name, value in columns.items():
             columns[name] = np.delete(value, 25)
 
+    rec = read_recording(_write_modified(tmp_path, drop))
+    assert len(rec) == 49
+    assert len(rec.notes) == 1
+    assert "1 gap(s) in column 't' accepted, the longest 2 ms (2 median steps) before row 26" in rec.notes[0]
+
+
+def test_gap_over_the_limit_names_the_row(tmp_path: Path) -> None:
+    def drop(columns: dict[str, np.ndarray]) -> None:
+        for name, value in columns.items():
+            columns[name] = np.delete(value, range(20, 32))
+
     path = _write_modified(tmp_path, drop)
-    with pytest.raises(DataError, match=r"row 26, column 't': step 2 ms is 2x the median 1 ms"):
+    with pytest.raises(DataError, match=r"row 21, column 't': gap of 13 ms is 13x the median step 1 ms; "
+                       r"expected at most 10x"):
         read_recording(path)
-    assert len(read_recording(path, max_gap_factor=None)) == 49
+    assert len(read_recording(path, max_gap_factor=None)) == 38
 
 
 def test_bad_reference_quaternion(tmp_path: Path) -> None:

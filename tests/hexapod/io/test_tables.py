@@ -16,7 +16,7 @@ from hexapod.io import read_table, write_table_atomic
 def test_round_trip_is_exact(tmp_path: Path, suffix: str) -> None:
     rng = np.random.default_rng(1)
     columns = {"t": np.arange(5) * 1e-3, "enc1": rng.normal(size=5), "x": rng.normal(size=5) * 1e-7}
-    path = write_table_atomic(tmp_path / f"a{suffix}", columns, header_comment="made by a test")
+    path = write_table_atomic(tmp_path / f"a{suffix}", columns)
     back = read_table(path)
     assert list(back) == list(columns)
     for name, values in columns.items():
@@ -87,4 +87,4 @@ def test_failed_write_keeps_previous_file_and_leaves_no_temp(
     with pytest.raises(OSError, match="disk full"):
         write_table_atomic(path, {"a": np.arange(10.0)})
     assert path.read_bytes() == before
-    assert sorted(os.listdir(tmp_path)) == ["out.csv"]
+    assert sorted(os.listdir(tmp_path)) == ["out.csv", "out.csv.json"]
