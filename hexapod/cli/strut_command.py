@@ -112,10 +112,12 @@ def run(args: argparse.Namespace) -> int:
     from hexapod.io.metadata import make_metadata
     from hexapod.io.strut_recording import read_strut_recording
     from hexapod.io.tables import write_table_atomic
+    from hexapod.io.units import check_time_unit
 
     config = load_config(args.config)
     recording = read_strut_recording(args.recording, time_units=args.time_units,
                                      length_units=args.length_units)
+    check_time_unit(recording.t, source=str(args.recording))
     fused = fuse_recording(recording, config, smooth=args.smooth)
     write_table_atomic(args.out, {
         "t": fused.t, "position": fused.position, "velocity": fused.velocity,

@@ -104,6 +104,8 @@ def check_output(
         ``suffixes``, or its folder is missing, not a folder or not writable.
     """
     target = Path(path)
+    if target.is_dir():
+        raise OutputError(f"{option} {target}: is a folder; expected a file name")
     if suffixes is not None and target.suffix.lower() not in suffixes:
         raise OutputError(
             f"{option} {target}: suffix {target.suffix or '(none)'!r}; expected one of {suffixes}"
@@ -114,8 +116,6 @@ def check_output(
                 f"{option} {target}: is an input of this command ({source}); "
                 f"expected a different file, the input is left unchanged"
             )
-    if target.is_dir():
-        raise OutputError(f"{option} {target}: is a folder; expected a file name")
     _folder_takes_files(target.parent if str(target.parent) else Path("."), target)
     return target
 

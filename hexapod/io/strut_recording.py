@@ -10,7 +10,7 @@ import numpy as np
 
 from hexapod.errors import DataError
 from hexapod.io.tables import read_table
-from hexapod.io.units import LENGTH_SCALES, TIME_SCALES, check_time_unit
+from hexapod.io.units import LENGTH_SCALES, TIME_SCALES
 
 __all__ = ["StrutRecording", "read_strut_recording"]
 
@@ -44,15 +44,15 @@ def read_strut_recording(path: str | os.PathLike[str], *, time_units: str = "s",
         The file.
     time_units, length_units
         Units of ``t`` (``"s"``, ``"ms"``, ``"us"``) and of ``encoder`` and
-        ``reference`` (``"m"``, ``"mm"``, ``"um"``), converted to SI here. A
-        time column that cannot be in ``time_units`` (see
-        :func:`hexapod.io.units.check_time_unit`) raises.
+        ``reference`` (``"m"``, ``"mm"``, ``"um"``), converted to SI here
+        (:func:`hexapod.io.units.check_time_unit` then tells whether the
+        result is plausible).
 
     Raises
     ------
     DataError
         Missing file or column, unknown column, NaN time or temperature, an
-        implausible time unit, an unknown unit name.
+        unknown unit name.
     """
     if time_units not in TIME_SCALES:
         raise DataError(f"time_units: {time_units!r}; expected one of {tuple(TIME_SCALES)}")
@@ -74,7 +74,6 @@ def read_strut_recording(path: str | os.PathLike[str], *, time_units: str = "s",
             raise DataError(f"{path}: row {row + 1}, column {name!r}: "
                             f"{columns[name][row]}; expected a finite value")
     t = columns["t"] * TIME_SCALES[time_units]
-    check_time_unit(t, source=str(path))
     scale = LENGTH_SCALES[length_units]
     reference = columns.get("reference")
     return StrutRecording(t=t, encoder=columns["encoder"] * scale, accel=columns["accel"],

@@ -22,7 +22,7 @@ def test_reads_required_and_optional_columns(tmp_path: Path) -> None:
 
 def test_npz_round(tmp_path: Path) -> None:
     path = tmp_path / "rec.npz"
-    np.savez(path, t=np.arange(3.0) * 1e-3, encoder=np.zeros(3), accel=np.ones(3), reference=np.zeros(3))
+    np.savez(path, t=np.arange(3.0), encoder=np.zeros(3), accel=np.ones(3), reference=np.zeros(3))
     assert read_strut_recording(path).reference is not None
 
 
