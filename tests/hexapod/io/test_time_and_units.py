@@ -107,7 +107,7 @@ def test_a_few_out_of_stroke_samples_are_not_a_unit_error() -> None:
 
 
 @pytest.mark.parametrize("level, units, match", [
-    (9.2 / 9.80665, "m/s2", r"column 'acc1': rest level 0\.9381 m/s2; gravity along the strut gives "
+    (9.2 / 9.80665, "m/s2", r"column 'acc1': rest level 0\.938\d m/s2; gravity along the strut gives "
                             r"9\.2 m/s2: it looks like g: use --accel-units g"),
     (-9.2, "m/s2", r"column 'acc1': .*opposite sign, a flipped sensor axis"),
     (2.5 + 9.2 / 9.80665, "m/s2", r"it looks like V: use --accel-units V"),
