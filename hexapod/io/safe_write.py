@@ -106,16 +106,16 @@ def check_output(
     target = Path(path)
     if target.is_dir():
         raise OutputError(f"{option} {target}: is a folder; expected a file name")
-    if suffixes is not None and target.suffix.lower() not in suffixes:
-        raise OutputError(
-            f"{option} {target}: suffix {target.suffix or '(none)'!r}; expected one of {suffixes}"
-        )
     for source in inputs:
         if source is not None and _same(target, Path(source)):
             raise OutputError(
                 f"{option} {target}: is an input of this command ({source}); "
                 f"expected a different file, the input is left unchanged"
             )
+    if suffixes is not None and target.suffix.lower() not in suffixes:
+        raise OutputError(
+            f"{option} {target}: suffix {target.suffix or '(none)'!r}; expected one of {suffixes}"
+        )
     _folder_takes_files(target.parent if str(target.parent) else Path("."), target)
     return target
 
