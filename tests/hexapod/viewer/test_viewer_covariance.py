@@ -18,7 +18,7 @@ def _correlated(seed: int = 8) -> np.ndarray:
 
 
 def _write(path: Path, hexapod, tools, covariance: np.ndarray, *, full: bool) -> None:  # type: ignore[no-untyped-def]
-    t, truth, _ = tools.write_result_file(path, hexapod, n=20)
+    t, _, _ = tools.write_result_file(path, hexapod, n=20)
     table = read_table(path)
     stds = np.tile(np.sqrt(np.diag(covariance)), (len(t), 1))
     write_results(path, t, np.column_stack([table[n] for n in ("x", "y", "z", "qx", "qy", "qz", "qw")]),
@@ -32,7 +32,7 @@ def test_full_covariance_gives_the_tilted_ellipsoid(tmp_path: Path, hexapod, too
     playback = load_playback(tmp_path / "r.csv", geometry=hexapod.geometry)
     np.testing.assert_allclose(playback.covariances[3], covariance, rtol=1e-12)
     shape = position_ellipsoid(playback.covariances[3], n_sigma=2.0, scale=1.0)
-    values, vectors = np.linalg.eigh(covariance[:3, :3])
+    values = np.linalg.eigvalsh(covariance[:3, :3])
     # Semi-axes are 2σ along the principal axes of the position block, not along x, y, z.
     np.testing.assert_allclose(np.sort(shape.radii), np.sort(2.0 * np.sqrt(values)), rtol=1e-9)
     off_axis = np.abs(shape.rotation) < 0.99
