@@ -12,6 +12,8 @@ names are re-exported here::
 from __future__ import annotations
 
 import importlib
+import sys
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -111,6 +113,7 @@ __all__ = [
     "fraction_outside",
     "fuse_strut",
     "innovation_whiteness",
+    "lazy_attributes",
     "nees",
     "nis",
     "paper_model",
@@ -125,19 +128,35 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        try:
-            return importlib.import_module(f"{__name__}.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name != f"{__name__}.{name}":
-                raise
-            raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
+def lazy_attributes(
+    package: str, exports: dict[str, str], names: list[str]
+) -> tuple[Callable[[str], Any], Callable[[], list[str]]]:
+    """PEP 562 ``__getattr__`` and ``__dir__`` for a package that re-exports names lazily.
+
+    ``exports`` maps each public name to the module that defines it; the
+    first access imports that module and caches the name in the package.
+    Other names resolve to sub-modules (``package.name``). Used by this
+    package, :mod:`kinematics` and :mod:`hexapod`, so that importing any of
+    them (e.g. for ``hexapod --help``) does not load the numerical stack.
+    """
+
+    def get(name: str) -> Any:
+        module = exports.get(name)
+        if module is None:
+            try:
+                return importlib.import_module(f"{package}.{name}")
+            except ModuleNotFoundError as exc:
+                if exc.name != f"{package}.{name}":
+                    raise
+                raise AttributeError(f"module {package!r} has no attribute {name!r}") from None
+        value = getattr(importlib.import_module(module), name)
+        setattr(sys.modules[package], name, value)
+        return value
+
+    def listing() -> list[str]:
+        return sorted({*vars(sys.modules[package]), *names})
+
+    return get, listing
 
 
-def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})
+__getattr__, __dir__ = lazy_attributes(__name__, _EXPORTS, __all__)

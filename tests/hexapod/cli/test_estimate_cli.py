@@ -18,14 +18,10 @@ from hexapod.io import (
 )
 
 
-@pytest.fixture(scope="module")
-def recording_csv(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A small simulated recording: 4 mm circle, short rests (about 1.8 s)."""
-    path = tmp_path_factory.mktemp("cli") / "rec.csv"
-    status = main(["simulate", "--toolpath", "circle", "--radius-mm", "4", "--dwell-s", "0.15",
-                   "--seed", "7", "--out", str(path)])
-    assert status == 0
-    return path
+@pytest.fixture()
+def recording_csv(session_recording: Path) -> Path:
+    """The session's small simulated recording (conftest)."""
+    return session_recording
 
 
 def test_simulate_writes_a_valid_recording(recording_csv: Path) -> None:
