@@ -91,6 +91,12 @@ def make_metadata(
     DataError
         ``extra`` is not JSON-serialisable (naming the offending type).
     """
+    if not isinstance(columns, Mapping) or not all(
+        isinstance(v, tuple) and len(v) == 2 for v in columns.values()
+    ):
+        raise DataError(f"columns: {columns!r:.80}; expected a mapping name -> (unit, description)")
+    if extra is not None and not isinstance(extra, Mapping):
+        raise DataError(f"extra: a {type(extra).__name__}; expected a mapping (JSON object)")
     data = {
         "format": f"{PACKAGE}/{kind}",
         "format_version": FORMAT_VERSION,

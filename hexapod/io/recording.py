@@ -89,14 +89,14 @@ class Recording:
             value = getattr(self, name)
             if value is None:
                 continue
-            array = np.array(value, dtype=float)
+            array = _floats(value, name, self.source).copy()
             if array.shape != (n, width):
                 raise DataError(
                     f"{self.source}: {name} has shape {array.shape}; expected ({n}, {width})"
                 )
             array.flags.writeable = False
             object.__setattr__(self, name, array)
-        t = np.array(self.t, dtype=float)
+        t = _floats(self.t, "t", self.source).copy()
         t.flags.writeable = False
         object.__setattr__(self, "t", t)
 
@@ -152,6 +152,14 @@ def _optional_group(
             f"{source}: column(s) {missing} missing; {names[0]}..{names[-1]} come all or none"
         )
     return np.column_stack([table[name] for name in names])
+
+
+def _floats(value: Any, name: str, source: str) -> np.ndarray:
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise DataError(f"{source}: column {name!r} is not numeric ({type(value).__name__}); "
+                        f"expected an (N,) array of numbers") from None
 
 
 def _check_finite(table: dict[str, np.ndarray], names: list[str], source: str) -> None:
@@ -232,7 +240,7 @@ def check_time(
         raise DataError(f"jitter: {jitter!r}; expected 0 <= jitter < 1 (a fraction of the median step)")
     if max_gap_factor is not None and not max_gap_factor >= 1.0 + jitter:
         raise DataError(f"max_gap_factor: {max_gap_factor!r}; expected >= 1 + jitter = {1 + jitter:g}")
-    t = np.asarray(t, dtype=float)
+    t = _floats(t, "t", source)
     if t.ndim != 1:
         raise DataError(f"{source}: t has shape {t.shape}; expected (N,)")
     if t.shape[0] < 2:
@@ -289,6 +297,7 @@ def recording_from_columns(
     if not isinstance(table, Mapping):
         raise DataError(f"{source}: table is a {type(table).__name__}; expected a mapping "
                         f"column name -> (N,) array")
+    table = {str(name): _floats(value, str(name), source) for name, value in table.items()}
     missing = [name for name in REQUIRED_COLUMNS if name not in table]
     if missing:
         raise DataError(
@@ -371,6 +380,8 @@ def write_recording(
     records ``command``, the units of every column (``accel_unit`` for
     ``acc1..acc6``) and ``extra``.
     """
+    if not isinstance(recording, Recording):
+        raise DataError(f"recording: a {type(recording).__name__}; expected a hexapod.io.Recording")
     columns = recording.to_columns()
     units = recording_units(accel_unit)
     metadata = make_metadata("recording", {name: units[name] for name in columns},

@@ -170,7 +170,10 @@ def result_columns(
     diagonal's square roots); with ``covariances`` the 21 ``c_*`` columns
     follow ``flags``.
     """
-    t = np.asarray(t, dtype=float)
+    try:
+        t = np.asarray(t, dtype=float)
+    except (TypeError, ValueError):
+        raise DataError(f"results: t is a {type(t).__name__}; expected an (N,) array of times") from None
     if t.ndim != 1:
         raise DataError(f"results: t has shape {t.shape}; expected (N,)")
     n = t.shape[0]

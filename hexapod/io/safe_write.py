@@ -204,7 +204,7 @@ def atomic_write(
         removed first.
     """
     if mode not in ("w", "wb"):
-        raise ValueError(f"mode {mode!r}; expected 'w' or 'wb'")
+        raise OutputError(f"mode: {mode!r}; expected 'w' (text) or 'wb' (bytes)")
     target = Path(path)
     folder = target.parent if str(target.parent) else Path(".")
     if not folder.is_dir():

@@ -140,3 +140,9 @@ def test_a_signal_during_the_write_removes_the_temporary_file(tmp_path: Path, si
     assert proc.returncode == status
     assert "Traceback" not in err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_bad_mode_is_an_output_error(tmp_path: Path) -> None:
+    with pytest.raises(OutputError, match=r"mode: 'a'; expected 'w' \(text\) or 'wb' \(bytes\)"):
+        with atomic_write(tmp_path / "x.txt", "a"):
+            pass
