@@ -29,7 +29,7 @@ GOOD = {"t": np.arange(N) * 1e-3, **{f"enc{i}": np.ones(N) for i in range(1, 7)}
 CASES: dict[str, tuple[Callable[[Path], object], str]] = {
     "read_table-int": (lambda p: read_table(5), r"path: 5 \(int\); expected a file path"),  # type: ignore[arg-type]
     "read_recording-none": (lambda p: read_recording(None), r"path: None"),  # type: ignore[arg-type]
-    "read_results-folder": (lambda p: read_results(p), r"unknown table format .(no suffix).; expected one"),
+    "read_results-folder": (lambda p: read_results(p), r"unknown table format .\(no suffix\).; expected one"),
     "read_results-recording": (lambda p: read_results(write_table_atomic(p / "r.csv", GOOD)),
                                r"r\.csv: result column\(s\) \['x', 'y'"),
     "columns-list": (lambda p: recording_from_columns([1, 2]), r"table is a list; expected a mapping"),  # type: ignore[arg-type]
