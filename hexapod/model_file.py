@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import os
 import sys
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -56,19 +55,15 @@ def write_model_file(path: str | os.PathLike[str], tables: Mapping[str, Mapping[
                      base: str | os.PathLike[str] | None = None, header: str = "") -> Path:
     """Write ``tables`` (over ``base``'s other sections) to ``path`` atomically; return it.
 
-    The text goes to a temporary file in the target folder, which then
-    replaces ``path`` (:func:`os.replace`), so a reader never sees half a file.
+    Written by :func:`hexapod.io.safe_write.atomic_write`: a reader never sees
+    half a file, and an error or a signal leaves no temporary file.
     """
+    from hexapod.io.safe_write import atomic_write
+
     path = Path(path)
     text = model_file_text(tables, base=base, header=header)
-    handle, temp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(handle, "w", encoding="utf-8") as stream:
-            stream.write(text)
-        os.replace(temp, path)
-    except BaseException:
-        Path(temp).unlink(missing_ok=True)
-        raise
+    with atomic_write(path, "w") as stream:
+        stream.write(text)
     return path
 
 

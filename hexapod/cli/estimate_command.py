@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from hexapod.io import read_recording, stds_from_covariances, write_results
-from hexapod.model import Hexapod
-from hexapod.pipeline.accuracy import format_table
-from hexapod.pipeline.estimator import EstimatedTrajectory
-from hexapod.pipeline.evaluation import evaluate
-from hexapod.pipeline.settings import EstimatorSettings
+from hexapod.cli import _files
+
+if TYPE_CHECKING:
+    from hexapod.pipeline.results import EstimatedTrajectory
 
 #: Recordings longer than this many samples get a progress bar.
 PROGRESS_MIN_SAMPLES = 20_000
@@ -22,11 +21,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "estimate",
         help="estimate TCP poses from a recording (and print the accuracy table)",
         description="Fuse each strut's encoder and accelerometer, solve the forward "
-        "kinematics and write t, x..qw, sx..srz, l1..l6, flags. Without an identified model "
-        "(--model, or one in --config) each strut's model is first identified on the recording "
-        "itself and printed. Where the recording has a reference pose, print TCP errors for "
-        "encoder-only FK and the fused estimate (with --ablation also without the "
-        "gravity/centripetal coupling) and the NEES.",
+        "kinematics and write t, x..qw, sx..srz, l1..l6, flags and the 21 covariance terms "
+        "c_x_x..c_rz_rz (metadata, with the identified model, in <out>.json). Without an "
+        "identified model (--model, or one in --config) each strut's model is first identified "
+        "on the recording itself and printed. Where the recording has a reference pose, print "
+        "TCP errors for encoder-only FK and the fused estimate (with --ablation also without "
+        "the gravity/centripetal coupling) and the NEES.",
     )
     parser.add_argument("recording", type=Path, help="recording (.csv or .npz)")
     parser.add_argument("--out", type=Path, required=True, help="result file to write")
@@ -38,6 +38,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--accel-units", choices=("m/s2", "V", "g"), default=None,
                         help="unit of the recording's accelerometer columns (default: the "
                         "config's, m/s2)")
+    _files.add_unit_options(parser)
     parser.add_argument("--no-coupling", action="store_true",
                         help="do not remove the pose-dependent gravity/centripetal terms")
     parser.add_argument("--model", type=Path, default=None,
@@ -52,17 +53,29 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
-def write_trajectory(path: Path, trajectory: EstimatedTrajectory, note: str) -> Path:
-    """Write an :class:`EstimatedTrajectory` in the result format, atomically."""
-    return write_results(path, trajectory.t, trajectory.poses,
-                         stds_from_covariances(trajectory.covariances), trajectory.lengths,
-                         trajectory.flags, header_comment=note)
+def write_trajectory(path: Path, trajectory: EstimatedTrajectory, command: str | None,
+                     extra: dict[str, object] | None = None) -> Path:
+    """Write an :class:`EstimatedTrajectory` in the result format (full covariance), atomically.
+
+    ``extra`` goes into the metadata (the identified model, where it came from).
+    """
+    from hexapod.io import write_results
+
+    return write_results(path, trajectory.t, trajectory.poses, None, trajectory.lengths,
+                         trajectory.flags, covariances=trajectory.covariances, command=command,
+                         extra=extra)
 
 
 def run(args: argparse.Namespace) -> int:
     """Estimate (identifying the struts first if needed), write the results, print the table."""
+    _files.check_output_file(args.out, inputs=(args.recording, args.config, args.model))
     from hexapod.config import load_config
+    from hexapod.io import read_recording
+    from hexapod.model import Hexapod
+    from hexapod.pipeline.accuracy import format_table
+    from hexapod.pipeline.evaluation import evaluate
     from hexapod.pipeline.identify import identify_machine, settings_with_model
+    from hexapod.pipeline.settings import EstimatorSettings
 
     recording = read_recording(args.recording)
     config = load_config(args.config)
@@ -74,14 +87,20 @@ def run(args: argparse.Namespace) -> int:
     settings = settings.with_changes(**changes)
     if args.model is not None:
         settings = settings_with_model(settings, args.model)
+    recording = _files.convert_recording(recording, time_units=args.time_units,
+                                         length_units=args.length_units)
+    _files.check_six_strut_units(recording, hexapod, accel_units=settings.accel_units,
+                                 accelerometers=settings.accelerometers)
+    for line in recording.notes:
+        _files.note(line)
     progress = len(recording) > PROGRESS_MIN_SAMPLES
-    identified = ""
+    extra: dict[str, object] = {"model_source": settings.model_source}
     if not settings.identified and not args.no_identify:
         identification = identify_machine(hexapod, recording, settings, progress=progress)
         print(f"identified on {args.recording.name} ({identification.seconds:.1f} s):")
         print(identification.table())
         settings = identification.settings
-        identified = "; struts identified on the recording"
+        extra = {"model_source": settings.model_source, **identification.model_tables()}
     has_reference = recording.reference is not None
     evaluation = evaluate(hexapod, recording, settings, smooth=args.smooth,
                           ablation=has_reference and args.ablation, progress=progress,
@@ -90,8 +109,7 @@ def run(args: argparse.Namespace) -> int:
     if args.no_coupling:
         key += ", no coupling"
     trajectory = evaluation.trajectories[key]
-    path = write_trajectory(args.out, trajectory,
-                            f"hexapod estimate {args.recording.name}: {key}{identified}")
+    path = write_trajectory(args.out, trajectory, _files.command_line(args), extra=extra)
     flagged = int((trajectory.flags != 0).sum())
     print(f"wrote {path}: {len(trajectory)} poses ({key}); {flagged} sample(s) flagged")
     if flagged:

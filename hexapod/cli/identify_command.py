@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from hexapod.cli import _files
+
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``hexapod identify``."""
@@ -31,6 +33,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Identify, print the table, write the model file (and the report)."""
+    _files.check_output_file(args.out, inputs=(args.recording, args.config), suffixes=(".toml",))
+    if args.report is not None:
+        _files.check_output_file(args.report, inputs=(args.recording, args.config, args.out),
+                                 option="--report", suffixes=(".png",))
     from hexapod.config import load_config
     from hexapod.io import read_recording
     from hexapod.model import Hexapod

@@ -9,6 +9,7 @@ import pytest
 
 from hexapod.cli.main import main
 from hexapod.io import (
+    COVARIANCE_COLUMNS,
     RESULT_COLUMNS,
     read_recording,
     read_results,
@@ -17,14 +18,10 @@ from hexapod.io import (
 )
 
 
-@pytest.fixture(scope="module")
-def recording_csv(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A small simulated recording: 4 mm circle, short rests (about 1.8 s)."""
-    path = tmp_path_factory.mktemp("cli") / "rec.csv"
-    status = main(["simulate", "--toolpath", "circle", "--radius-mm", "4", "--dwell-s", "0.15",
-                   "--seed", "7", "--out", str(path)])
-    assert status == 0
-    return path
+@pytest.fixture()
+def recording_csv(session_recording: Path) -> Path:
+    """The session's small simulated recording (conftest)."""
+    return session_recording
 
 
 def test_simulate_writes_a_valid_recording(recording_csv: Path) -> None:
@@ -43,11 +40,11 @@ def test_estimate_writes_results_and_prints_the_table(
     for row in ("encoder only (FK)", "fused, causal", "fused, smoothed",
                 "fused, causal, no coupling", "TCP NEES"):
         assert row in text
-    assert list(read_table(out)) == list(RESULT_COLUMNS)
+    assert list(read_table(out)) == [*RESULT_COLUMNS, *COVARIANCE_COLUMNS]
     results = read_results(out)
     assert len(results) == len(read_recording(recording_csv))
     assert np.isfinite(results.poses).all() and (results.stds > 0).all()
-    assert list(tmp_path.iterdir()) == [out]  # no temporary file left behind
+    assert sorted(tmp_path.iterdir()) == [out, out.with_name("poses.csv.json")]  # no temporary file left
 
 
 @pytest.mark.parametrize(
