@@ -14,15 +14,18 @@ compiler exists, and the Python loop only re-enters it if the residual has not y
 converged. The batch form maps the same function over rows with threads.
 
 Failure is explicit. A single solve raises :class:`KinematicsError`; a batch sets a
-per-row :class:`FKStatus`. The thresholds (module constants, overridable per solver):
+per-row :class:`FKStatus`. The thresholds are relative to the machine's length scale ``ℓ``
+(:func:`kinematics.model_anchors.anchor_length_scale`, the mean anchor radius), so that a
+model in mm behaves exactly as the same model in m; the solver's attributes hold them in
+the model's own length unit (module constants, overridable per solver):
 
-- ``RESIDUAL_TOL`` = 1e-12 m: max |r_i| for convergence, far below any sensor
-  resolution yet ~10⁴ above the round-off of a 1 m length.
+- ``RESIDUAL_TOL`` = 1e-12 ℓ: max |r_i| for convergence, far below any sensor
+  resolution yet ~10⁴ above the round-off of a length of the machine's size.
 - ``MAX_CONDITION`` = 1e6: limit on the Frobenius condition number
-  ``κ_F = ‖J‖_F ‖J⁻¹‖_F`` of the IK Jacobian at the solution (J in m/m and m/rad;
-  ``κ₂ ≤ κ_F ≤ 6 κ₂``). Beyond it a 1 µm length error may move the pose by ~1 m
-  or 1 rad relative to the machine scale: the pose is not trusted.
-- ``MAX_JUMP`` = (0.5 m, 1.0 rad): the solution may not lie further than this from
+  ``κ_F = ‖J‖_F ‖J⁻¹‖_F`` of the dimensionless IK Jacobian at the solution (J in ℓ/ℓ and
+  ℓ/rad; ``κ₂ ≤ κ_F ≤ 6 κ₂``). Beyond it a length error of 1e-6 ℓ may move the pose by ~ℓ
+  or 1 rad: the pose is not trusted.
+- ``MAX_JUMP`` = (1 ℓ, 1.0 rad): the solution may not lie further than this from
   the guess (translation distance, rotation angle); Newton from a guess far from any solution may
   otherwise land on another assembly mode and return it as if it were the one sought.
 - ``MAX_ITER`` = 40 Newton steps in total.
@@ -41,9 +44,11 @@ from kinematics.errors import KinematicsError
 from kinematics.forward_codegen import NewtonRunner, newton_functions
 from kinematics.model_anchors import DEFAULT_CLOSURES, ModelAnchors, read_model_anchors
 
+#: Convergence tolerance on the length residual [length scales ℓ].
 RESIDUAL_TOL = 1e-12
 MAX_CONDITION = 1e6
-MAX_JUMP = (0.5, 1.0)
+#: Largest accepted distance from the guess [length scales ℓ, rad].
+MAX_JUMP = (1.0, 1.0)
 MAX_ITER = 40
 #: Largest meaningful ``max_condition``: κ_F saturates near sqrt(36 / RIDGE) ≈ 6e7.
 MAX_CONDITION_LIMIT = 1e7
@@ -108,7 +113,10 @@ def mid_stroke_pose(anchors: ModelAnchors) -> np.ndarray:
 
     A default start and home pose when the caller gives none.
     """
-    target = float(np.mean((anchors.length_min + np.minimum(anchors.length_max, 1e3)) / 2))
+    # an unlimited stroke (length_max stored as 1e300) is taken as 4 length scales long
+    lo = np.maximum(anchors.length_min, 0.0)
+    hi = np.where(anchors.length_max >= 1e299, lo + 4 * anchors.length_scale, anchors.length_max)
+    target = float(np.mean((lo + hi) / 2))
     xy = anchors.base_anchors.mean(axis=0) - anchors.platform_anchors.mean(axis=0)
     planar = anchors.platform_anchors + xy - anchors.base_anchors
     # mean_i sqrt(h_i² + (z + dz_i)²) = target, monotonic in z above the base: bisection
@@ -149,8 +157,14 @@ class ForwardSolver:
         Closure geometry (from :func:`read_model_anchors`).
     home : pinocchio.SE3 or (7,) XYZQUAT, optional
         Start pose of the first solve and after :meth:`reset`; default :func:`mid_stroke_pose`.
-    residual_tol, max_condition, max_jump, max_iter :
-        Failure thresholds, see the module docstring.
+    residual_tol : float, optional
+        Convergence tolerance on the length residual [model length unit]; default
+        ``RESIDUAL_TOL · ℓ``.
+    max_jump : (float, float), optional
+        Largest distance of the solution from its guess [model length unit, rad]; default
+        ``(MAX_JUMP[0] · ℓ, MAX_JUMP[1])``.
+    max_condition, max_iter :
+        Failure thresholds, see the module docstring (κ_F is dimensionless).
     compile : bool or None
         Compile the Newton function to C (None: when a C compiler is found).
     n_threads : int or None
@@ -159,9 +173,9 @@ class ForwardSolver:
 
     anchors: ModelAnchors
     home: pin.SE3 | np.ndarray | None = None
-    residual_tol: float = RESIDUAL_TOL
+    residual_tol: float | None = None
     max_condition: float = MAX_CONDITION
-    max_jump: tuple[float, float] = MAX_JUMP
+    max_jump: tuple[float, float] | None = None
     max_iter: int = MAX_ITER
     compile: bool | None = None
     n_threads: int | None = None
@@ -173,6 +187,16 @@ class ForwardSolver:
             raise ConfigError(
                 f"max_condition: {self.max_condition:g}; expected in [1, {MAX_CONDITION_LIMIT:g}] "
                 "(the ridge of the Newton normal equations caps κ_F near 6e7)"
+            )
+        ell = self.anchors.length_scale
+        if self.residual_tol is None:
+            self.residual_tol = RESIDUAL_TOL * ell
+        if self.max_jump is None:
+            self.max_jump = (MAX_JUMP[0] * ell, MAX_JUMP[1])
+        self.max_jump = (float(self.max_jump[0]), float(self.max_jump[1]))
+        if not (self.residual_tol > 0 and self.max_jump[0] > 0 and self.max_jump[1] > 0):
+            raise ConfigError(
+                f"residual_tol, max_jump: {self.residual_tol!r}, {self.max_jump!r}; expected > 0"
             )
         home = mid_stroke_pose(self.anchors) if self.home is None else self.home
         self.home = _as_xyzquat(home, "home")

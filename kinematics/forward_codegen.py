@@ -4,9 +4,13 @@
 ``(x0 (7,), L (6,)) -> (x (7,), res (k+1,), κ_F, jump (2,))`` that performs ``k``
 unrolled Newton steps on SE(3) from the XYZQUAT pose ``x0``: ``res[j]`` is the max
 |length residual| after ``j`` steps, ``κ_F`` the Frobenius condition number of the
-IK Jacobian at the last iterate, ``jump`` the translation distance [m] and rotation
-angle [rad] between ``x0`` and ``x``. The anchors are constants of the function, so
-the compiler folds them. The step is the regularised Gauss–Newton / Newton step of a
+dimensionless IK Jacobian at the last iterate, ``jump`` the translation distance and
+rotation angle [rad] between ``x0`` and ``x``. Inputs and outputs are in the model's
+length unit (m in this project; any unit works); inside, every length is divided by the
+machine's length scale ``ℓ`` (:func:`kinematics.model_anchors.anchor_length_scale`), so
+the iteration, its step cap and ``κ_F`` (rotation columns of J in ℓ/rad) do not depend on
+the unit: a machine in mm takes the same steps as in m. The anchors are constants of the
+function, so the compiler folds them. The step is the regularised Gauss–Newton / Newton step of a
 square system (see ``_normal_equations``), applied through a first-order retraction.
 
 Code generation: the C source is hashed (with the CasADi version and compiler
@@ -36,8 +40,8 @@ from kinematics.model_anchors import ModelAnchors
 
 #: Newton steps unrolled inside one call.
 N_STEPS = 4
-#: Largest step [m, rad] of one Newton update; keeps far starts from overshooting.
-MAX_STEP = (0.5, 0.5)
+#: Largest step of one Newton update [length scales ℓ, rad]; keeps far starts from overshooting.
+MAX_STEP = (1.0, 0.5)
 #: Relative ridge added to JᵀJ (see ``_normal_equations``).
 RIDGE = 1e-14
 #: -fno-math-errno lets sqrt compile inline; no flag changes IEEE semantics (NaN stays NaN).
@@ -50,12 +54,18 @@ def residual_and_jacobian(x: ca.SX, L: ca.SX, anchors: ModelAnchors) -> tuple[ca
     Strut vectors are formed in the platform frame, ``Rᵀ(p + R b_i - a_i) = Rᵀp + b_i - Rᵀa_i``,
     which is the frame the local Jacobian rows ``[u_i, b_i × u_i]`` need.
     """
+    return _residual_and_jacobian(x, L, anchors.base_anchors, anchors.platform_anchors)
+
+
+def _residual_and_jacobian(
+    x: ca.SX, L: ca.SX, base: np.ndarray, platform: np.ndarray
+) -> tuple[ca.SX, ca.SX]:
     Rt = cse3.quat_to_matrix(x[3:7]).T
     Rt_p = Rt @ x[0:3]
     rows, res = [], []
     for i in range(6):
-        b = ca.DM(anchors.platform_anchors[i])
-        d = Rt_p + b - Rt @ ca.DM(anchors.base_anchors[i])
+        b = ca.DM(platform[i])
+        d = Rt_p + b - Rt @ ca.DM(base[i])
         ell = ca.sqrt(ca.dot(d, d))
         u = d / ell  # strut direction in the platform frame
         rows.append(ca.horzcat(u.T, ca.cross(b, u).T))
@@ -143,11 +153,14 @@ def build_newton_function(
         name = f"hexfk_newton_{n_steps}_{digest}"
     x0 = ca.SX.sym("x0", 7)
     L = ca.SX.sym("L", 6)
-    x = x0
+    ell = anchors.length_scale
+    base, platform = anchors.base_anchors / ell, anchors.platform_anchors / ell
+    Ls = L / ell
+    x = ca.vertcat(x0[0:3] / ell, x0[3:7])  # dimensionless from here on
     res_hist = []
     for _ in range(n_steps):
-        r, J = residual_and_jacobian(x, L, anchors)
-        res_hist.append(ca.mmax(ca.fabs(r)))
+        r, J = _residual_and_jacobian(x, Ls, base, platform)
+        res_hist.append(ell * ca.mmax(ca.fabs(r)))
         _, C, inv_diag = _normal_equations(J)
         delta = -_chol_solve(C, inv_diag, J.T @ r)
         nv = ca.norm_2(delta[0:3])
@@ -155,10 +168,11 @@ def build_newton_function(
         scale = ca.fmin(1.0, ca.fmin(MAX_STEP[0] / ca.fmax(nv, 1e-300),
                                      MAX_STEP[1] / ca.fmax(nw, 1e-300)))
         x = _retract(x, scale * delta)
-    r, J = residual_and_jacobian(x, L, anchors)
-    res_hist.append(ca.mmax(ca.fabs(r)))
+    r, J = _residual_and_jacobian(x, Ls, base, platform)
+    res_hist.append(ell * ca.mmax(ca.fabs(r)))
     H, C, inv_diag = _normal_equations(J)
     kappa = ca.sqrt(ca.trace(H) * _inverse_frobenius_sq(C, inv_diag))
+    x = ca.vertcat(ell * x[0:3], x[3:7])
     # jump: translation distance [m] and rotation angle [rad] between guess and solution
     cos_half = ca.fmin(1.0, ca.fabs(ca.dot(x0[3:7], x[3:7])))
     jump = ca.vertcat(ca.norm_2(x[0:3] - x0[0:3]), 2 * ca.acos(cos_half))

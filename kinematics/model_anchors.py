@@ -36,6 +36,24 @@ PLACEMENT_TOL = 1e-9
 _PRISMATIC = ("JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned")
 
 
+def anchor_length_scale(base_anchors: np.ndarray, platform_anchors: np.ndarray) -> float:
+    """Length scale of a hexapod [its length unit]: the mean anchor radius of base and platform.
+
+    ``(mean_i |a_i - mean(a)| + mean_i |b_i - mean(b)|) / 2``. Every tolerance of the
+    solvers is a multiple of it, so that a machine described in mm behaves as the same
+    machine in m. Shared joints (3-3, 6-3 layouts) do not change it.
+    """
+    a = np.asarray(base_anchors, dtype=float).reshape(-1, 3)
+    b = np.asarray(platform_anchors, dtype=float).reshape(-1, 3)
+    radius = [float(np.linalg.norm(x - x.mean(axis=0), axis=1).mean()) for x in (a, b)]
+    scale = 0.5 * (radius[0] + radius[1])
+    if not (np.isfinite(scale) and scale > 0):
+        raise GeometryError(
+            f"anchors: mean anchor radius {scale!r}; expected > 0 (all anchors coincide)"
+        )
+    return scale
+
+
 @dataclass(frozen=True)
 class ModelAnchors:
     """Closure geometry of a 6-strut hexapod, as read from a Pinocchio model.
@@ -84,6 +102,11 @@ class ModelAnchors:
                 f"length_min[{i}] = {self.length_min[i]:.6g} m: must be below "
                 f"length_max[{i}] = {self.length_max[i]:.6g} m"
             )
+
+    @property
+    def length_scale(self) -> float:
+        """The machine's length scale, see :func:`anchor_length_scale` [m or the model's unit]."""
+        return anchor_length_scale(self.base_anchors, self.platform_anchors)
 
     @classmethod
     def from_arrays(
@@ -223,18 +246,36 @@ def read_model_anchors(
 def minimal_model(
     base_anchors: np.ndarray,
     platform_anchors: np.ndarray,
-    length_min: float = 0.0,
-    length_max: float = 10.0,
+    length_min: float | np.ndarray = 0.0,
+    length_max: float | np.ndarray = np.inf,
     T_platform_tcp: pin.SE3 | None = None,
+    *,
+    length_offset: float | np.ndarray = 0.0,
 ) -> pin.Model:
-    """A kinematic-only Pinocchio model of a 6-6 hexapod, with this project's names.
+    """A kinematic-only Pinocchio model of a hexapod (6-6, 6-3 or 3-3), with this project's names.
 
     For literature geometries and tests, where no URDF exists: free-flyer ``platform_joint``,
-    legs ``leg{i}_u1`` (RX at ``a_i``), ``leg{i}_u2`` (RY), ``leg{i}_slide`` (PZ, value = length),
-    frames ``leg{i}_rod``, ``platform_anchor{i}`` and ``tcp``. Inertias are nominal.
+    legs ``leg{i}_u1`` (RX at ``a_i``), ``leg{i}_u2`` (RY), ``leg{i}_slide`` (PZ), frames
+    ``leg{i}_rod``, ``platform_anchor{i}`` and ``tcp``. Inertias are nominal. Anchors may be
+    shared by two legs.
+
+    Parameters
+    ----------
+    base_anchors, platform_anchors : (6, 3) arrays
+        Joint centres in the base and platform frames [m, or any one length unit].
+    length_min, length_max : float or (6,) arrays
+        Stroke of the anchor-to-anchor length (default: unlimited above).
+    T_platform_tcp : pinocchio.SE3, optional
+        TCP frame in the platform frame (default identity).
+    length_offset : float or (6,) array
+        Anchor-to-anchor length minus the slide joint value (:attr:`ModelAnchors.length_offset`):
+        the slide's value is then ``L - length_offset``, e.g. a length change from a neutral length.
     """
     base_anchors = np.asarray(base_anchors, dtype=float).reshape(6, 3)
     platform_anchors = np.asarray(platform_anchors, dtype=float).reshape(6, 3)
+    offset = np.broadcast_to(np.asarray(length_offset, dtype=float), (6,))
+    lo = np.broadcast_to(np.asarray(length_min, dtype=float), (6,)) - offset
+    hi = np.broadcast_to(np.asarray(length_max, dtype=float), (6,)) - offset
     model = pin.Model()
     model.name = "hexapod_minimal"
     inertia = pin.Inertia(1.0, np.zeros(3), np.eye(3) * 1e-2)
@@ -246,9 +287,10 @@ def minimal_model(
         )
         u2 = model.addJoint(u1, pin.JointModelRY(), pin.SE3.Identity(), f"leg{i + 1}_u2")
         big = np.array([1e3])
+        # the slide starts `offset` along its axis, so the tip sits at (q + offset) e from a_i
         s = model.addJoint(
-            u2, pin.JointModelPZ(), pin.SE3.Identity(), f"leg{i + 1}_slide",
-            big, big, np.array([length_min]), np.array([length_max]),
+            u2, pin.JointModelPZ(), pin.SE3(np.eye(3), np.array([0.0, 0.0, offset[i]])),
+            f"leg{i + 1}_slide", big, big, np.array([lo[i]]), np.array([hi[i]]),
         )
         for j in (u1, u2, s):
             model.appendBodyToJoint(j, inertia, pin.SE3.Identity())

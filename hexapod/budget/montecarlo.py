@@ -29,6 +29,7 @@ from kinematics.covariance import numerical_tolerance
 from kinematics.differential import singularity_measures
 from kinematics.errors import KinematicsError
 from kinematics.forward import MAX_JUMP
+from kinematics.model_anchors import anchor_length_scale
 from kinematics.inverse import ik_jacobian, strut_lengths
 from kinematics.se3 import xyzquat_to_rt
 from kinematics.sensitivity import PARAMETER_SLICES, tcp_geometry_jacobian
@@ -144,7 +145,8 @@ def perturbed_tcp_errors(
         p = p + (R @ step[:, :3, None])[..., 0]
         R = R @ Rotation.from_rotvec(step[:, 3:]).as_matrix()
     # A solution further from the start than the forward solver accepts is another assembly mode.
-    jumped = (np.linalg.norm(p - p_guess, axis=-1) > MAX_JUMP[0]) | (
+    max_jump_m = MAX_JUMP[0] * anchor_length_scale(geometry.base_anchors, geometry.platform_anchors)
+    jumped = (np.linalg.norm(p - p_guess, axis=-1) > max_jump_m) | (
         np.linalg.norm(_log3(np.swapaxes(R_guess, -1, -2) @ R), axis=-1) > MAX_JUMP[1])
     T_pt = geometry.T_platform_tcp
     R_pt, p_pt = np.asarray(T_pt.rotation), np.asarray(T_pt.translation)

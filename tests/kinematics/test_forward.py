@@ -9,6 +9,7 @@ import pytest
 from estimation.errors import ConfigError
 from hexapod.workspace import DEFAULT_WORKSPACE
 from kinematics import forward_codegen
+from kinematics.differential import dimensionless_jacobian
 from kinematics.errors import KinematicsError
 from kinematics.forward import FKStatus, ForwardSolver
 from kinematics.inverse import ik_jacobian, reachable_mask, strut_lengths
@@ -79,6 +80,7 @@ def test_warm_start_along_a_trajectory_takes_few_steps(solver, geometry):
 def test_condition_reported(solver, geometry):
     res = solver.solve(geometry.home_lengths, guess=geometry.home_pose)
     J = ik_jacobian(geometry.base_anchors, geometry.platform_anchors, geometry.home_pose)
+    J = dimensionless_jacobian(J, solver.anchors.length_scale)
     kappa_f = np.linalg.norm(J) * np.linalg.norm(np.linalg.inv(J))
     assert res.condition == pytest.approx(kappa_f, rel=1e-9)
     assert res.iterations == 0
@@ -139,7 +141,7 @@ def test_unreachable_lengths(geometry):
 
 def test_guess_far_from_any_solution(solver, geometry):
     far = pin.SE3(pin.exp3(np.array([np.pi * 0.9, 0.0, 0.0])), np.array([3.0, -2.0, -4.0]))
-    with pytest.raises(KinematicsError, match=r"solution lies .* from the guess; limit 0.5 m / 1 rad"):
+    with pytest.raises(KinematicsError, match=r"solution lies .* from the guess; limit 0.475 m / 1 rad"):
         solver.solve(geometry.home_lengths, guess=far)
     assert solver.solve_batch(geometry.home_lengths[None], guess=far).status[0] == FKStatus.JUMP
 
