@@ -1,9 +1,12 @@
-"""Parametric geometry of a 6-6 Stewart-Gough hexapod (an immutable description).
+"""Parametric geometry of a six-strut Stewart-Gough hexapod (an immutable description).
 
 Leg ``i`` (1..6, index ``i-1``) joins base anchor ``a_i`` (base frame) to
-platform anchor ``b_i`` (platform frame). The home pose ``T_base_home`` and
-the tool offset ``T_platform_tcp`` complete the description. Nothing here
-mutates: derived quantities are computed on demand.
+platform anchor ``b_i`` (platform frame). Two legs may share a joint centre, so the
+6-6, 6-3, 3-6 and 3-3 layouts are all described the same way (:attr:`HexapodGeometry.layout`).
+The home pose ``T_base_home`` and the tool offset ``T_platform_tcp`` (the TCP, or the
+pivot a positioning hexapod is commanded by) complete the description. Nothing here
+mutates: derived quantities are computed on demand. Lengths are in m; the constructors
+that read user tables take ``units=`` (:mod:`hexapod.units`).
 """
 
 from __future__ import annotations
@@ -25,12 +28,19 @@ from kinematics import (
     strut_lengths,
     xyzquat_to_se3,
 )
+from hexapod.units import length_factor
 from kinematics.errors import GeometryError
+from kinematics.model_anchors import anchor_length_scale
 
-#: Anchors closer than this are "repeated" [m].
-MIN_ANCHOR_SEPARATION_M = 1e-3
-#: A home pose whose IK Jacobian is worse conditioned than this is called singular.
+#: Anchors closer than this [length scales] are one joint shared by two legs.
+SHARED_JOINT_TOL = 1e-9
+#: Distinct joints must be at least this far apart [length scales] (else a typo, not a layout).
+MIN_ANCHOR_SEPARATION = 1e-3
+#: A home pose whose dimensionless IK Jacobian is worse conditioned than this is called singular.
 MAX_HOME_CONDITION = 1e4
+#: Joint types of a leg: universal at the base and spherical at the platform, or spherical at both
+#: (the strut then spins freely about its own axis, a passive motion that no length sees).
+JOINT_TYPES = ("US", "SS")
 
 
 def _readonly(values: Any, shape: tuple[int, ...], name: str) -> np.ndarray:
@@ -43,19 +53,47 @@ def _readonly(values: Any, shape: tuple[int, ...], name: str) -> np.ndarray:
     return arr
 
 
-def _check_anchor_layout(anchors: np.ndarray, name: str) -> None:
-    distance = np.linalg.norm(anchors[:, None, :] - anchors[None, :, :], axis=-1)
-    distance[np.diag_indices(6)] = np.inf
-    i, j = np.unravel_index(np.argmin(distance), distance.shape)
-    if distance[i, j] < MIN_ANCHOR_SEPARATION_M:
+def joint_groups(anchors: np.ndarray, scale: float | None = None) -> list[list[int]]:
+    """Legs (0-based) grouped by shared joint centre: within ``SHARED_JOINT_TOL`` length scales."""
+    a = np.asarray(anchors, dtype=float)
+    tol = SHARED_JOINT_TOL * (scale if scale is not None else anchor_length_scale(a, a))
+    groups: list[list[int]] = []
+    for i in range(len(a)):
+        for group in groups:
+            if np.linalg.norm(a[i] - a[group[0]]) <= tol:
+                group.append(i)
+                break
+        else:
+            groups.append([i])
+    return groups
+
+
+def _check_anchor_layout(anchors: np.ndarray, name: str, scale: float) -> None:
+    groups = joint_groups(anchors, scale)
+    crowded = [g for g in groups if len(g) > 2]
+    if crowded:
+        legs = [i + 1 for i in crowded[0]]
         raise GeometryError(
-            f"{name}: anchors {i + 1} and {j + 1} are {distance[i, j]:.3g} m apart; "
-            f"expected six distinct anchors at least {MIN_ANCHOR_SEPARATION_M} m apart"
+            f"{name}: legs {legs} share one joint centre; expected at most two legs per joint"
         )
-    centred = anchors - anchors.mean(axis=0)
+    centres = anchors[[g[0] for g in groups]]
+    distance = np.linalg.norm(centres[:, None, :] - centres[None, :, :], axis=-1)
+    distance[np.diag_indices(len(centres))] = np.inf
+    i, j = np.unravel_index(np.argmin(distance), distance.shape)
+    if distance[i, j] < MIN_ANCHOR_SEPARATION * scale:
+        raise GeometryError(
+            f"{name}: anchors {groups[i][0] + 1} and {groups[j][0] + 1} are {distance[i, j]:.3g} m "
+            f"apart; expected either one shared joint (closer than {SHARED_JOINT_TOL:g} x the "
+            f"length scale) or distinct joints at least {MIN_ANCHOR_SEPARATION:g} x the length "
+            f"scale {scale:.3g} m = {MIN_ANCHOR_SEPARATION * scale:.3g} m apart"
+        )
+    centred = centres - centres.mean(axis=0)
     singular = np.linalg.svd(centred, compute_uv=False)
-    if singular[1] < 1e-6 * max(singular[0], 1e-12):
-        raise GeometryError(f"{name}: the six anchors are collinear; expected a planar or spatial layout")
+    if len(centres) < 3 or singular[1] < 1e-6 * max(singular[0], 1e-12):
+        raise GeometryError(
+            f"{name}: the {len(centres)} distinct joint centres are collinear; "
+            "expected at least three joints in a planar or spatial layout"
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -75,7 +113,14 @@ class HexapodGeometry:
     home_pose : ndarray, shape (7,)
         ``T_base_home`` as XYZQUAT.
     tcp_offset : ndarray, shape (7,)
-        ``T_platform_tcp`` as XYZQUAT.
+        ``T_platform_tcp`` as XYZQUAT (the TCP, or the user's pivot).
+    length_offset : ndarray, shape (6,)
+        Anchor-to-anchor length minus the actuator (prismatic joint) value [m]; default zero:
+        the joint value is the length. See :attr:`kinematics.ModelAnchors.length_offset`.
+    joint_types : str
+        ``"US"`` (universal at the base, spherical at the platform: the strut cannot spin)
+        or ``"SS"`` (spherical at both ends: the model gets a third base revolute about the
+        strut axis, a passive spin the lengths never see).
     """
 
     base_anchors: np.ndarray
@@ -86,6 +131,8 @@ class HexapodGeometry:
     platform_cone_rad: float
     home_pose: np.ndarray
     tcp_offset: np.ndarray
+    length_offset: np.ndarray | None = None
+    joint_types: str = "US"
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -97,8 +144,13 @@ class HexapodGeometry:
             except Exception as exc:
                 raise GeometryError(f"{name}: {exc}") from None
             set_(self, name, _readonly(pose, (7,), name))
-        _check_anchor_layout(self.base_anchors, "base_anchors")
-        _check_anchor_layout(self.platform_anchors, "platform_anchors")
+        offset = np.zeros(6) if self.length_offset is None else self.length_offset
+        set_(self, "length_offset", _readonly(np.broadcast_to(offset, (6,)), (6,), "length_offset"))
+        if self.joint_types not in JOINT_TYPES:
+            raise GeometryError(f"joint_types: {self.joint_types!r}; expected one of {JOINT_TYPES}")
+        scale = self.length_scale
+        _check_anchor_layout(self.base_anchors, "base_anchors", scale)
+        _check_anchor_layout(self.platform_anchors, "platform_anchors", scale)
         if not (self.length_min > 0 and self.length_max > self.length_min):
             raise GeometryError(
                 f"length_min, length_max: ({self.length_min!r}, {self.length_max!r}) m; "
@@ -111,7 +163,7 @@ class HexapodGeometry:
                     f"home_pose: leg {leg} length {length:.6g} m outside the stroke "
                     f"[{self.length_min:.6g}, {self.length_max:.6g}] m"
                 )
-        condition, _ = singularity_measures(self.home_jacobian)
+        condition, _ = singularity_measures(self.home_jacobian, scale)
         if not condition < MAX_HOME_CONDITION:
             raise GeometryError(
                 f"home_pose: IK Jacobian condition number {condition:.3g} >= {MAX_HOME_CONDITION:g}; "
@@ -135,15 +187,24 @@ class HexapodGeometry:
         platform_cone: float,
         tcp_offset: tuple[float, float, float] = (0.0, 0.0, 0.0),
         degrees: bool = False,
+        units: str = "m",
+        joint_types: str = "US",
     ) -> HexapodGeometry:
-        """The usual symmetric 6-6 layout: anchors in three pairs on two circles.
+        """The usual symmetric layout: anchors in three pairs on two circles.
 
         Base pairs sit at 0°, 120°, 240° ± ``base_pair_angle``/2; platform pairs at
         60°, 180°, 300° ± ``platform_pair_angle``/2, so that each leg joins a base
-        anchor to the nearer anchor of the neighbouring platform pair. Radii and
-        height in m; angles in rad unless ``degrees=True``; the TCP offset is a
-        translation in the platform frame [m].
+        anchor to the nearer anchor of the neighbouring platform pair. A pair angle of
+        zero makes the pair one shared joint: ``platform_pair_angle=0`` gives a 6-3
+        machine, both zero the 3-3 (octahedral) one. Radii, height, stroke and TCP
+        offset (a translation in the platform frame) in ``units`` (default m); angles
+        in rad unless ``degrees=True``.
         """
+        k = length_factor(units)
+        base_radius, platform_radius, home_height = (
+            k * base_radius, k * platform_radius, k * home_height)
+        length_min, length_max = k * length_min, k * length_max
+        tcp_offset = tuple(k * float(t) for t in tcp_offset)
         scale = math.pi / 180 if degrees else 1.0
         ab, ap = base_pair_angle * scale, platform_pair_angle * scale
         base_angles, platform_angles = [], []
@@ -164,6 +225,7 @@ class HexapodGeometry:
             platform_cone_rad=platform_cone * scale,
             home_pose=np.array([0.0, 0.0, home_height, 0.0, 0.0, 0.0, 1.0]),
             tcp_offset=np.array([*tcp_offset, 0.0, 0.0, 0.0, 1.0]),
+            joint_types=joint_types,
         )
 
     @classmethod
@@ -178,19 +240,40 @@ class HexapodGeometry:
         platform_cone: float,
         tcp_offset: np.ndarray | pin.SE3 | None = None,
         degrees: bool = False,
+        units: str = "m",
+        length_offset: float | np.ndarray = 0.0,
+        joint_types: str = "US",
     ) -> HexapodGeometry:
-        """A geometry from explicit anchor arrays ``(6, 3)`` [m], stroke ``(L_min, L_max)`` [m] and poses."""
+        """A geometry from explicit anchor tables ``(6, 3)``, stroke ``(L_min, L_max)`` and poses.
+
+        Anchors, stroke, length offsets and the translations of ``home_pose`` and
+        ``tcp_offset`` (SE3 or XYZQUAT) are in ``units`` (``"m"``, ``"mm"``, ``"um"``,
+        ``"inch"``); cone half-angles in rad unless ``degrees=True``. Rows of a table may
+        repeat (a joint shared by two legs).
+        """
+        k = length_factor(units)
         scale = math.pi / 180 if degrees else 1.0
         identity = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+
+        def pose_m(pose: np.ndarray | pin.SE3, name: str) -> np.ndarray:
+            try:
+                x = np.array(as_xyzquat(pose), dtype=float)
+            except Exception as exc:
+                raise GeometryError(f"{name}: {exc}") from None
+            x[:3] *= k
+            return x
+
         return cls(
-            base_anchors=base_anchors,
-            platform_anchors=platform_anchors,
-            length_min=float(stroke[0]),
-            length_max=float(stroke[1]),
+            base_anchors=k * np.asarray(base_anchors, dtype=float),
+            platform_anchors=k * np.asarray(platform_anchors, dtype=float),
+            length_min=k * float(stroke[0]),
+            length_max=k * float(stroke[1]),
             base_cone_rad=base_cone * scale,
             platform_cone_rad=platform_cone * scale,
-            home_pose=as_xyzquat(home_pose),
-            tcp_offset=identity if tcp_offset is None else as_xyzquat(tcp_offset),
+            home_pose=pose_m(home_pose, "home_pose"),
+            tcp_offset=identity if tcp_offset is None else pose_m(tcp_offset, "tcp_offset"),
+            length_offset=k * np.broadcast_to(np.asarray(length_offset, dtype=float), (6,)),
+            joint_types=joint_types,
         )
 
     @classmethod
@@ -209,17 +292,30 @@ class HexapodGeometry:
             "platform_cone_deg": math.degrees(self.platform_cone_rad),
             "home_pose": self.home_pose.tolist(),
             "tcp_offset": self.tcp_offset.tolist(),
-        }
+        } | self._optional_dict()
+
+    def _optional_dict(self) -> dict[str, Any]:
+        # written only when set, so that existing machine files stay byte-identical
+        extra: dict[str, Any] = {}
+        if np.any(self.length_offset != 0):
+            extra["length_offset"] = self.length_offset.tolist()
+        if self.joint_types != "US":
+            extra["joint_types"] = self.joint_types
+        return extra
 
     @classmethod
     def from_dict(cls, table: Mapping[str, Any]) -> HexapodGeometry:
-        """Inverse of :meth:`to_dict`; a table with ``symmetric = {...}`` uses :meth:`symmetric` (degrees)."""
+        """Inverse of :meth:`to_dict`; a table with ``symmetric = {...}`` uses :meth:`symmetric` (degrees).
+
+        An optional ``units = "mm"`` (or ``"um"``, ``"inch"``) key gives the length unit of
+        the table's anchors, stroke, offsets and pose translations (default m).
+        """
         if "symmetric" in table:
             extra = set(table) - {"symmetric"}
             if extra:
                 raise GeometryError(f"geometry: unexpected keys {sorted(extra)} beside 'symmetric'")
             params = dict(table["symmetric"])
-            unknown = set(params) - set(DEFAULT_SYMMETRIC)
+            unknown = set(params) - set(DEFAULT_SYMMETRIC) - {"units", "joint_types"}
             if unknown:
                 raise GeometryError(
                     f"geometry.symmetric: unknown keys {sorted(unknown)}; "
@@ -237,7 +333,7 @@ class HexapodGeometry:
         missing = required - set(table)
         if missing:
             raise GeometryError(f"geometry: missing keys {sorted(missing)}")
-        unknown = set(table) - required - {"tcp_offset"}
+        unknown = set(table) - required - {"tcp_offset", "length_offset", "joint_types", "units"}
         if unknown:
             raise GeometryError(f"geometry: unknown keys {sorted(unknown)}")
         return cls.from_arrays(
@@ -249,6 +345,9 @@ class HexapodGeometry:
             platform_cone=float(table["platform_cone_deg"]),
             tcp_offset=np.asarray(table.get("tcp_offset", [0, 0, 0, 0, 0, 0, 1]), dtype=float),
             degrees=True,
+            units=str(table.get("units", "m")),
+            length_offset=np.asarray(table.get("length_offset", 0.0), dtype=float),
+            joint_types=str(table.get("joint_types", "US")),
         )
 
     # ------------------------------------------------------------------ derived
@@ -271,6 +370,18 @@ class HexapodGeometry:
     def home_jacobian(self) -> np.ndarray:
         """IK Jacobian ``dL/dxi`` at home, shape (6, 6)."""
         return ik_jacobian(self.base_anchors, self.platform_anchors, self.home_pose)
+
+    @property
+    def length_scale(self) -> float:
+        """Mean anchor radius of base and platform [m], the scale of every relative tolerance."""
+        return anchor_length_scale(self.base_anchors, self.platform_anchors)
+
+    @property
+    def layout(self) -> str:
+        """``"6-6"``, ``"6-3"``, ``"3-6"``, ``"3-3"``...: distinct base joints - distinct platform joints."""
+        n_base = len(joint_groups(self.base_anchors, self.length_scale))
+        n_platform = len(joint_groups(self.platform_anchors, self.length_scale))
+        return f"{n_base}-{n_platform}"
 
     @property
     def stroke(self) -> float:

@@ -199,7 +199,8 @@ class Hexapod:
 
         The free flyer takes the pose (XYZQUAT); each leg's universal joint
         takes the angles that point it at its platform anchor and its prismatic
-        joint the strut length [m]. Reachability is not checked here (see
+        joint the strut length minus the geometry's ``length_offset`` [m] (an S-S leg's
+        spin about its axis stays at zero). Reachability is not checked here (see
         :func:`kinematics.check_reachable`).
         """
         x = as_xyzquat(pose)
@@ -214,7 +215,7 @@ class Hexapod:
         q[self._platform_q:self._platform_q + 7] = x
         q[self._leg_q[:, 0]] = angles[:, 0]
         q[self._leg_q[:, 1]] = angles[:, 1]
-        q[self._leg_q[:, 2]] = lengths
+        q[self._leg_q[:, 2]] = lengths - g.length_offset
         return q
 
     def closure_residuals(self, q: np.ndarray) -> np.ndarray:

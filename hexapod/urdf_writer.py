@@ -1,9 +1,12 @@
 """Generate the URDF (and its closure sidecar) of a hexapod from its parametric geometry.
 
 URDF describes trees, so each leg is an open chain from the base —
-universal joint (``leg{i}_u1`` about x, ``leg{i}_u2`` about y), prismatic
-actuator ``leg{i}_slide`` whose joint value is the strut length — and the
-platform hangs from the base on a floating joint. The spherical joint at the
+universal joint (``leg{i}_u1`` about x, ``leg{i}_u2`` about y; for spherical-spherical
+legs, ``joint_types = "SS"``, a third revolute ``leg{i}_u3`` about the strut axis: the
+strut's free spin), prismatic actuator ``leg{i}_slide`` whose joint value is the strut
+length minus the geometry's ``length_offset`` — and the platform hangs from the base on a
+floating joint. Two legs may share a joint centre (6-3, 3-3 layouts): each leg keeps its own
+chain from the same point. The spherical joint at the
 platform is the loop closure: the origin of link ``leg{i}_rod`` coincides with
 the origin of link ``platform_anchor{i}``. The closures (and the geometry that
 URDF cannot hold: home pose, cone limits) go to a TOML sidecar
@@ -100,6 +103,7 @@ def generate_urdf(
     """URDF text of ``geometry`` (deterministic: the same geometry gives the same bytes)."""
     s = style or VisualStyle()
     a, b = geometry.base_anchors, geometry.platform_anchors
+    offset = geometry.length_offset
     R_legs = leg_frame_rotations(geometry.limits.base_axes)
     r_base = float(np.max(np.linalg.norm(a[:, :2], axis=1))) + s.base_plate_margin
     r_plat = float(np.max(np.linalg.norm(b[:, :2], axis=1))) + s.platform_plate_margin
@@ -178,21 +182,43 @@ def generate_urdf(
             _cylinder_inertial(s.cylinder_mass, s.cylinder_radius, body, gap + body / 2),
             _visual(_cylinder(s.cylinder_radius, body), "cylinder", np.array([0, 0, gap + body / 2])),
             "  </link>",
-            f'  <joint name="leg{leg}_u2" type="revolute"><parent link="leg{leg}_cardan"/>'
-            f'<child link="leg{leg}_cylinder"/>{_origin(np.zeros(3))}<axis xyz="0 1 0"/>'
-            f'<limit lower="{_f(-geometry.base_cone_rad)}" upper="{_f(geometry.base_cone_rad)}" '
-            'effort="1000" velocity="10"/></joint>',
+            *_u2_and_spin(leg, geometry),
             f'  <link name="leg{leg}_rod">',
             _cylinder_inertial(s.rod_mass, s.rod_radius, rod, -gap - rod / 2),
             _visual(_cylinder(s.rod_radius, rod), "rod", np.array([0, 0, -gap - rod / 2])),
             "  </link>",
+            # the slide starts length_offset along its axis: joint value = length - offset
             f'  <joint name="leg{leg}_slide" type="prismatic"><parent link="leg{leg}_cylinder"/>'
-            f'<child link="leg{leg}_rod"/>{_origin(np.zeros(3))}<axis xyz="0 0 1"/>'
-            f'<limit lower="{_f(geometry.length_min)}" upper="{_f(geometry.length_max)}" '
-            'effort="10000" velocity="1"/></joint>',
+            f'<child link="leg{leg}_rod"/>{_origin(np.array([0.0, 0.0, offset[i]]))}'
+            '<axis xyz="0 0 1"/>'
+            f'<limit lower="{_f(geometry.length_min - offset[i])}" '
+            f'upper="{_f(geometry.length_max - offset[i])}" effort="10000" velocity="1"/></joint>',
         ]
     lines.append("</robot>")
     return "\n".join(lines) + "\n"
+
+
+def _u2_and_spin(leg: int, geometry: HexapodGeometry) -> list[str]:
+    """Second universal-joint revolute and, for S-S legs, the strut's spin about its axis."""
+    cone = geometry.base_cone_rad
+    limit = f'<limit lower="{_f(-cone)}" upper="{_f(cone)}" effort="1000" velocity="10"/>'
+    if geometry.joint_types == "US":
+        return [
+            f'  <joint name="leg{leg}_u2" type="revolute"><parent link="leg{leg}_cardan"/>'
+            f'<child link="leg{leg}_cylinder"/>{_origin(np.zeros(3))}<axis xyz="0 1 0"/>'
+            f"{limit}</joint>",
+        ]
+    tiny = ('    <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="0.01"/>'
+            '<inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial>')
+    return [
+        f'  <link name="leg{leg}_spin">',
+        tiny,
+        "  </link>",
+        f'  <joint name="leg{leg}_u2" type="revolute"><parent link="leg{leg}_cardan"/>'
+        f'<child link="leg{leg}_spin"/>{_origin(np.zeros(3))}<axis xyz="0 1 0"/>{limit}</joint>',
+        f'  <joint name="leg{leg}_u3" type="continuous"><parent link="leg{leg}_spin"/>'
+        f'<child link="leg{leg}_cylinder"/>{_origin(np.zeros(3))}<axis xyz="0 0 1"/></joint>',
+    ]
 
 
 def generate_closures(geometry: HexapodGeometry) -> str:
@@ -218,6 +244,8 @@ def generate_closures(geometry: HexapodGeometry) -> str:
 
 
 def _toml_value(value: object) -> str:
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(value, list | tuple):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     return repr(float(value))

@@ -1,7 +1,9 @@
 """Inverse kinematics of a 6-6 hexapod: strut vectors, lengths, joint angles, Jacobian, reachability.
 
 All functions are pure and vectorised over the leading axes of ``poses``
-(``(..., 7)`` XYZQUAT of ``T_base_platform``). Leg ``i`` joins base anchor
+(``(..., 7)`` XYZQUAT of ``T_base_platform``; one ``pinocchio.SE3`` counts as a ``(7,)``
+pose and a list of them as an ``(N, 7)`` batch, docs/conventions.md). Anchors may be shared
+by two legs (6-3 and 3-3 layouts). Leg ``i`` joins base anchor
 ``a_i`` (base frame) to platform anchor ``b_i`` (platform frame); its strut
 vector is ``s_i = p + R b_i - a_i`` and its length ``L_i = |s_i|``.
 """

@@ -3,6 +3,8 @@
 Poses are stored as ``(..., 7)`` arrays in Pinocchio's XYZQUAT order
 ``[x, y, z, qx, qy, qz, qw]`` (translation in m, unit quaternion, scalar last).
 The helpers here are vectorised over every leading axis; no loop over poses.
+Every function that takes poses also takes one ``pinocchio.SE3`` (as a ``(7,)`` pose) or a
+list of them (as an ``(N, 7)`` batch): see docs/conventions.md.
 """
 
 from __future__ import annotations
@@ -17,6 +19,11 @@ QUATERNION_NORM_TOLERANCE = 1e-6
 
 
 def _as_pose_array(poses: np.ndarray, name: str = "poses") -> np.ndarray:
+    # one pose type convention: a pinocchio.SE3 is a (7,) pose, a sequence of them an (N, 7) batch
+    if isinstance(poses, pin.SE3):
+        return se3_to_xyzquat(poses)
+    if isinstance(poses, list | tuple) and poses and all(isinstance(T, pin.SE3) for T in poses):
+        return np.stack([se3_to_xyzquat(T) for T in poses])
     arr = np.asarray(poses, dtype=float)
     if arr.shape[-1:] != (7,):
         raise KinematicsError(f"{name}: expected shape (..., 7) XYZQUAT, got {arr.shape}")
@@ -74,7 +81,7 @@ def matrix_to_quaternion(R: np.ndarray) -> np.ndarray:
     return np.where(q[..., 3:4] < 0, -q, q)
 
 
-def xyzquat_to_rt(poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def xyzquat_to_rt(poses: np.ndarray | pin.SE3) -> tuple[np.ndarray, np.ndarray]:
     """Split XYZQUAT poses ``(..., 7)`` into rotations ``(..., 3, 3)`` and translations ``(..., 3)`` [m]."""
     arr = _as_pose_array(poses)
     return quaternion_to_matrix(arr[..., 3:]), arr[..., :3].copy()
@@ -99,8 +106,15 @@ def xyzquat_to_se3(pose: np.ndarray) -> pin.SE3:
     return pin.SE3(R, p)
 
 
-def as_xyzquat(pose: pin.SE3 | np.ndarray) -> np.ndarray:
-    """Accept a ``pinocchio.SE3`` or XYZQUAT array ``(..., 7)``; return a validated XYZQUAT array."""
-    if isinstance(pose, pin.SE3):
-        return se3_to_xyzquat(pose)
+def as_xyzquat(pose: pin.SE3 | np.ndarray | list[pin.SE3]) -> np.ndarray:
+    """Accept a ``pinocchio.SE3``, a list of them or XYZQUAT ``(..., 7)``; return validated XYZQUAT."""
     return _as_pose_array(pose, "pose")
+
+
+def like_input(poses: np.ndarray, template: object) -> np.ndarray | pin.SE3 | list[pin.SE3]:
+    """XYZQUAT ``poses`` returned in the type of ``template``: SE3 in, SE3 out; list in, list out."""
+    if isinstance(template, pin.SE3):
+        return xyzquat_to_se3(np.asarray(poses).reshape(7))
+    if isinstance(template, list | tuple) and template and isinstance(template[0], pin.SE3):
+        return [xyzquat_to_se3(x) for x in np.asarray(poses).reshape(-1, 7)]
+    return poses

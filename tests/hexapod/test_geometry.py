@@ -45,18 +45,30 @@ def _arrays_kwargs(g: HexapodGeometry) -> dict:
                 base_cone=g.base_cone_rad, platform_cone=g.platform_cone_rad)
 
 
-def test_repeated_anchor_is_rejected():
+def test_a_joint_shared_by_two_legs_is_accepted_three_is_not():
     g = HexapodGeometry.default()
     base = g.base_anchors.copy()
     base[3] = base[1]
-    with pytest.raises(GeometryError, match=r"base_anchors: anchors 2 and 4 are 0 m apart"):
+    shared = HexapodGeometry.from_arrays(base, g.platform_anchors, **_arrays_kwargs(g))
+    assert shared.layout == "5-6"
+    base[5] = base[1]
+    with pytest.raises(GeometryError, match=r"base_anchors: legs \[2, 4, 6\] share one joint"):
+        HexapodGeometry.from_arrays(base, g.platform_anchors, **_arrays_kwargs(g))
+
+
+def test_nearly_coincident_anchors_are_rejected():
+    # 10 um apart: neither one shared joint nor two distinct ones, most likely a typo
+    g = HexapodGeometry.default()
+    base = g.base_anchors.copy()
+    base[3] = base[1] + [1e-5, 0.0, 0.0]
+    with pytest.raises(GeometryError, match=r"base_anchors: anchors 2 and 4 are 1e-05 m apart"):
         HexapodGeometry.from_arrays(base, g.platform_anchors, **_arrays_kwargs(g))
 
 
 def test_collinear_anchors_are_rejected():
     g = HexapodGeometry.default()
     line = np.array([[x, 0.0, 0.0] for x in np.linspace(-0.3, 0.3, 6)])
-    with pytest.raises(GeometryError, match="platform_anchors: the six anchors are collinear"):
+    with pytest.raises(GeometryError, match="platform_anchors: the 6 distinct joint centres are collinear"):
         HexapodGeometry.from_arrays(g.base_anchors, line, **_arrays_kwargs(g))
 
 
