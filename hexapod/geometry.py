@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from hexapod.units import length_factor
 from kinematics import (
     StrutLimits,
     as_xyzquat,
@@ -28,7 +29,6 @@ from kinematics import (
     strut_lengths,
     xyzquat_to_se3,
 )
-from hexapod.units import length_factor
 from kinematics.errors import GeometryError
 from kinematics.model_anchors import anchor_length_scale
 

@@ -29,8 +29,8 @@ from kinematics.covariance import numerical_tolerance
 from kinematics.differential import singularity_measures
 from kinematics.errors import KinematicsError
 from kinematics.forward import MAX_JUMP
-from kinematics.model_anchors import anchor_length_scale
 from kinematics.inverse import ik_jacobian, strut_lengths
+from kinematics.model_anchors import anchor_length_scale
 from kinematics.se3 import xyzquat_to_rt
 from kinematics.sensitivity import PARAMETER_SLICES, tcp_geometry_jacobian
 
