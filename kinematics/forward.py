@@ -86,6 +86,11 @@ class ForwardResult:
     residual: float
     condition: float
 
+    @property
+    def xyzquat(self) -> np.ndarray:
+        """``pose`` as XYZQUAT (7,), the batch functions' pose type."""
+        return pin.SE3ToXYZQUAT(self.pose)
+
 
 @dataclass(frozen=True)
 class BatchResult:
@@ -106,6 +111,10 @@ class BatchResult:
     def ok(self) -> np.ndarray:
         """(N,) bool: rows holding a trusted pose."""
         return self.status == FKStatus.OK
+
+    def as_se3(self) -> list[pin.SE3 | None]:
+        """``poses`` as a list of ``pinocchio.SE3`` (None in rows that are not OK)."""
+        return [pin.XYZQUATToSE3(x) if ok else None for x, ok in zip(self.poses, self.ok, strict=True)]
 
 
 def mid_stroke_pose(anchors: ModelAnchors) -> np.ndarray:
@@ -287,15 +296,15 @@ class ForwardSolver:
     def solve_batch(
         self,
         lengths: np.ndarray,
-        guess: pin.SE3 | np.ndarray | None = None,
+        guess: pin.SE3 | np.ndarray | list[pin.SE3] | None = None,
         *,
         max_iter: int | None = None,
         check_jump: bool = True,
     ) -> BatchResult:
         """Poses (N, 7) XYZQUAT for lengths (N, 6) [m], in one threaded call.
 
-        Every row starts from ``guess``: one pose (SE3 or (7,)) for all rows, an (N, 7) array,
-        or by default the home pose. Does not touch the warm start of :meth:`solve`.
+        Every row starts from ``guess``: one pose (SE3 or (7,)) for all rows, an (N, 7) array
+        or a list of N SE3, or by default the home pose. Does not touch the warm start of :meth:`solve`.
         Failed rows get NaN poses and a non-OK ``status``; nothing is raised for them.
         ``max_iter`` overrides the solver's step budget; ``check_jump=False`` accepts
         solutions however far from their start (multi-start search, :func:`solve_all`).
@@ -308,6 +317,10 @@ class ForwardSolver:
             x0 = np.broadcast_to(self.home, (n, 7))
         elif isinstance(guess, pin.SE3) or np.shape(guess) == (7,):
             x0 = np.broadcast_to(_as_xyzquat(guess, "guess"), (n, 7))
+        elif isinstance(guess, list | tuple) and guess and isinstance(guess[0], pin.SE3):
+            x0 = np.stack([_as_xyzquat(T, "guess") for T in guess])
+            if x0.shape != (n, 7):
+                raise KinematicsError(f"guess: {len(guess)} poses; expected 1 or {n}")
         else:
             x0 = np.asarray(guess, dtype=float)
             if x0.shape != (n, 7):
