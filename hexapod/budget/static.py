@@ -19,8 +19,9 @@ import numpy as np
 
 from estimation.errors import ConfigError
 from hexapod.budget.sources import ErrorSource
+from hexapod.geometry import joint_groups
 from kinematics.inverse import strut_lengths
-from kinematics.sensitivity import tcp_geometry_jacobian
+from kinematics.sensitivity import N_PARAMETERS, PARAMETER_SLICES, tcp_geometry_jacobian
 
 if TYPE_CHECKING:
     from hexapod.geometry import HexapodGeometry
@@ -41,10 +42,30 @@ def tcp_jacobian(geometry: HexapodGeometry, poses: np.ndarray) -> np.ndarray:
 def source_factors(
     geometry: HexapodGeometry, sources: Sequence[ErrorSource], poses: np.ndarray
 ) -> list[np.ndarray]:
-    """Factors ``S_s`` ``(..., 48, k_s)`` of every source at platform poses ``(..., 7)``."""
+    """Factors ``S_s`` ``(..., 48, k_s)`` of every source at platform poses ``(..., 7)``.
+
+    A joint shared by two legs (6-3, 3-3 layouts) is one physical point: both legs get
+    the error drawn for the first of them (:func:`shared_joint_map`).
+    """
     lengths = strut_lengths(geometry.base_anchors, geometry.platform_anchors, poses)
     reference = reference_lengths_of(geometry)
-    return [s.factor(lengths, reference) for s in sources]
+    M = shared_joint_map(geometry)
+    return [s.factor(lengths, reference) if M is None else M @ s.factor(lengths, reference)
+            for s in sources]
+
+
+def shared_joint_map(geometry: HexapodGeometry) -> np.ndarray | None:
+    """``(48, 48)`` map copying each shared joint's anchor error to its second leg; None if no joint is shared."""
+    M, shared = np.eye(N_PARAMETERS), False
+    for name in ("base_anchors", "platform_anchors"):
+        start = PARAMETER_SLICES[name].start
+        for group in joint_groups(getattr(geometry, name), geometry.length_scale):
+            for j in group[1:]:
+                rows, first = start + 3 * j + np.arange(3), start + 3 * group[0] + np.arange(3)
+                M[rows] = 0.0
+                M[rows, first] = 1.0
+                shared = True
+    return M if shared else None
 
 
 def _check_sources(sources: Sequence[ErrorSource]) -> None:
