@@ -55,7 +55,7 @@ def source_factors(
 
 
 def shared_joint_map(geometry: HexapodGeometry) -> np.ndarray | None:
-    """``(48, 48)`` map copying each shared joint's anchor error to its second leg; None if no joint is shared."""
+    """``(48, 48)`` map copying each shared joint's anchor error to its second leg (None: none shared)."""
     M, shared = np.eye(N_PARAMETERS), False
     for name in ("base_anchors", "platform_anchors"):
         start = PARAMETER_SLICES[name].start

@@ -17,7 +17,7 @@ from hexapod.layouts import from_genhexkins, from_neutral_positions
 from hexapod.model import Hexapod
 from hexapod.urdf_writer import write_urdf
 from hexapod.workspace import DEFAULT_WORKSPACE
-from kinematics import ForwardSolver, read_model_anchors, reachable_mask, strut_lengths
+from kinematics import ForwardSolver, reachable_mask, read_model_anchors, strut_lengths
 
 LAYOUTS = {
     "6-3": {"platform_pair_angle": 0.0},
@@ -37,7 +37,7 @@ def built(request, tmp_path_factory):
 
 
 def test_layout_is_recognised(built):
-    layout, geometry, _, hexapod = built
+    layout, geometry, _, _ = built
     assert geometry.layout == layout
     assert geometry.to_dict() == HexapodGeometry.from_dict(geometry.to_dict()).to_dict()
 
@@ -156,7 +156,7 @@ def test_genhexkins_and_neutral_tables_agree_on_one_machine():
     base_mm, plat_mm = 1000 * g.base_anchors, 1000 * g.platform_anchors
     a = from_genhexkins(base_mm, plat_mm, units="mm", stroke=(800, 1400),
                         home_xyzabc=[0, 0, 1000, 0, 0, 0], base_cone=30, platform_cone=40)
-    b = from_neutral_positions(base_mm, plat_mm + [0, 0, 1000.0], [0, 0, 1000.0], units="mm",
+    b = from_neutral_positions(base_mm, plat_mm + np.array([0, 0, 1000.0]), [0, 0, 1000.0], units="mm",
                                stroke=(800, 1400), base_cone=30, platform_cone=40)
     for x in (a, b):
         assert np.allclose(x.base_anchors, g.base_anchors, atol=1e-15)
@@ -176,4 +176,5 @@ def test_a_shared_joint_has_one_anchor_error_in_the_budget():
     # legs 1 and 2 (0-based 0, 1) share a base joint: identical error rows, and 3 joints x 3 axes
     assert np.array_equal(S[rows(0)], S[rows(1)])
     assert np.linalg.matrix_rank(S[6:24]) == 9
-    assert source_factors(HexapodGeometry.default(), [BaseAnchorErrors()], g.home_pose)[0][6:24].shape == (18, 18)
+    (S66,) = source_factors(HexapodGeometry.default(), [BaseAnchorErrors()], g.home_pose)
+    assert np.linalg.matrix_rank(S66[6:24]) == 18
