@@ -58,7 +58,7 @@ def test_errors_name_the_field():
         ActuatorConvention("offset")
     with pytest.raises(ConfigError, match=r"actuators.scale: .*expected non-zero"):
         ActuatorConvention.counts(0.0, 0, np.ones(6))
-    with pytest.raises(ConfigError, match="units: 'yard'"):
+    with pytest.raises(ConfigError, match=r"units: 'yard'"):
         ActuatorConvention.absolute(units="yard")
     with pytest.raises(ConfigError, match="unknown keys \\['gain'\\]"):
         ActuatorConvention.from_dict({"kind": "absolute", "gain": 2.0})

@@ -19,17 +19,21 @@ def solver(hexapod):
 
 
 def _pose(geometry):
-    return from_euler("xyz", [2.0, -1.5, 4.0], geometry.home_pose[:3] + [0.03, -0.02, 0.04], degrees=True)
+    return from_euler("xyz", [2.0, -1.5, 4.0], geometry.home_pose[:3] + np.array([0.03, -0.02, 0.04]), degrees=True)
 
 
 def test_compose_and_inverse_match_pinocchio():
-    np.random.seed(0)  # pin.SE3.Random draws from numpy's global generator
-    A = [pin.SE3.Random() for _ in range(5)]
-    B = [pin.SE3.Random() for _ in range(5)]
+    rng = np.random.default_rng(0)
+
+    def random_se3() -> pin.SE3:
+        return pin.SE3(pin.exp3(rng.normal(size=3)), rng.normal(size=3))
+
+    A = [random_se3() for _ in range(5)]
+    B = [random_se3() for _ in range(5)]
     got = compose(np.stack([pin.SE3ToXYZQUAT(a) for a in A]), B)
     for g, a, b in zip(got, A, B, strict=True):
         assert np.allclose(xyzquat_to_se3(g).homogeneous, (a * b).homogeneous, atol=1e-14)
-    T = pin.SE3.Random()
+    T = random_se3()
     assert np.allclose(xyzquat_to_se3(inverse(T)).homogeneous, T.inverse().homogeneous, atol=1e-14)
 
 

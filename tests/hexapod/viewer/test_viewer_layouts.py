@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from hexapod import Hexapod, HexapodGeometry
@@ -20,7 +21,7 @@ pytestmark = [
 def test_static_page_of_a_3_3_machine(tmp_path):
     g = HexapodGeometry.symmetric(**{**DEFAULT_SYMMETRIC, "platform_pair_angle": 0.0,
                                      "base_pair_angle": 0.0}, degrees=True)
-    pose = from_euler("xyz", [4.0, -3.0, 8.0], g.home_pose[:3] + [0.04, -0.03, 0.05], degrees=True)
+    pose = from_euler("xyz", [4.0, -3.0, 8.0], g.home_pose[:3] + np.array([0.04, -0.03, 0.05]), degrees=True)
     with Viewer(Hexapod.from_geometry(g), port=0) as viewer:
         viewer.show(pose, of="platform")
         assert viewer.status == ""
