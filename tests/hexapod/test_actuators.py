@@ -62,7 +62,7 @@ def test_errors_name_the_field():
         ActuatorConvention.absolute(units="yard")
     with pytest.raises(ConfigError, match="unknown keys \\['gain'\\]"):
         ActuatorConvention.from_dict({"kind": "absolute", "gain": 2.0})
-    with pytest.raises(ConfigError, match="actuators.reference: .*finite"):
+    with pytest.raises(ConfigError, match=r"actuators\.reference: .*finite"):
         ActuatorConvention.relative([1.0, np.nan, 1, 1, 1, 1])
     with pytest.raises(DataError, match=r"readings: shape \(5,\); expected \(\.\.\., 6\) in mm"):
         CONVENTIONS["absolute_mm"].to_lengths(np.ones(5))

@@ -19,7 +19,8 @@ def solver(hexapod):
 
 
 def _pose(geometry):
-    return from_euler("xyz", [2.0, -1.5, 4.0], geometry.home_pose[:3] + np.array([0.03, -0.02, 0.04]), degrees=True)
+    shift = np.array([0.03, -0.02, 0.04])
+    return from_euler("xyz", [2.0, -1.5, 4.0], geometry.home_pose[:3] + shift, degrees=True)
 
 
 def test_compose_and_inverse_match_pinocchio():
