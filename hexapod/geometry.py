@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from hexapod.joint_layout import check_anchor_layout, joint_groups
 from hexapod.units import length_factor
 from kinematics import (
     StrutLimits,
@@ -32,10 +33,6 @@ from kinematics import (
 from kinematics.errors import GeometryError
 from kinematics.model_anchors import anchor_length_scale
 
-#: Anchors closer than this [length scales] are one joint shared by two legs.
-SHARED_JOINT_TOL = 1e-9
-#: Distinct joints must be at least this far apart [length scales] (else a typo, not a layout).
-MIN_ANCHOR_SEPARATION = 1e-3
 #: A home pose whose dimensionless IK Jacobian is worse conditioned than this is called singular.
 MAX_HOME_CONDITION = 1e4
 #: Joint types of a leg: universal at the base and spherical at the platform, or spherical at both
@@ -51,49 +48,6 @@ def _readonly(values: Any, shape: tuple[int, ...], name: str) -> np.ndarray:
         raise GeometryError(f"{name}: non-finite value; expected finite numbers")
     arr.setflags(write=False)
     return arr
-
-
-def joint_groups(anchors: np.ndarray, scale: float | None = None) -> list[list[int]]:
-    """Legs (0-based) grouped by shared joint centre: within ``SHARED_JOINT_TOL`` length scales."""
-    a = np.asarray(anchors, dtype=float)
-    tol = SHARED_JOINT_TOL * (scale if scale is not None else anchor_length_scale(a, a))
-    groups: list[list[int]] = []
-    for i in range(len(a)):
-        for group in groups:
-            if np.linalg.norm(a[i] - a[group[0]]) <= tol:
-                group.append(i)
-                break
-        else:
-            groups.append([i])
-    return groups
-
-
-def _check_anchor_layout(anchors: np.ndarray, name: str, scale: float) -> None:
-    groups = joint_groups(anchors, scale)
-    crowded = [g for g in groups if len(g) > 2]
-    if crowded:
-        legs = [i + 1 for i in crowded[0]]
-        raise GeometryError(
-            f"{name}: legs {legs} share one joint centre; expected at most two legs per joint"
-        )
-    centres = anchors[[g[0] for g in groups]]
-    distance = np.linalg.norm(centres[:, None, :] - centres[None, :, :], axis=-1)
-    distance[np.diag_indices(len(centres))] = np.inf
-    i, j = np.unravel_index(np.argmin(distance), distance.shape)
-    if distance[i, j] < MIN_ANCHOR_SEPARATION * scale:
-        raise GeometryError(
-            f"{name}: anchors {groups[i][0] + 1} and {groups[j][0] + 1} are {distance[i, j]:.3g} m "
-            f"apart; expected either one shared joint (closer than {SHARED_JOINT_TOL:g} x the "
-            f"length scale) or distinct joints at least {MIN_ANCHOR_SEPARATION:g} x the length "
-            f"scale {scale:.3g} m = {MIN_ANCHOR_SEPARATION * scale:.3g} m apart"
-        )
-    centred = centres - centres.mean(axis=0)
-    singular = np.linalg.svd(centred, compute_uv=False)
-    if len(centres) < 3 or singular[1] < 1e-6 * max(singular[0], 1e-12):
-        raise GeometryError(
-            f"{name}: the {len(centres)} distinct joint centres are collinear; "
-            "expected at least three joints in a planar or spatial layout"
-        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -149,8 +103,8 @@ class HexapodGeometry:
         if self.joint_types not in JOINT_TYPES:
             raise GeometryError(f"joint_types: {self.joint_types!r}; expected one of {JOINT_TYPES}")
         scale = self.length_scale
-        _check_anchor_layout(self.base_anchors, "base_anchors", scale)
-        _check_anchor_layout(self.platform_anchors, "platform_anchors", scale)
+        check_anchor_layout(self.base_anchors, "base_anchors", scale)
+        check_anchor_layout(self.platform_anchors, "platform_anchors", scale)
         if not (self.length_min > 0 and self.length_max > self.length_min):
             raise GeometryError(
                 f"length_min, length_max: ({self.length_min!r}, {self.length_max!r}) m; "

@@ -19,7 +19,7 @@ import numpy as np
 
 from estimation.errors import ConfigError
 from hexapod.budget.sources import ErrorSource
-from hexapod.geometry import joint_groups
+from hexapod.joint_layout import joint_groups
 from kinematics.inverse import strut_lengths
 from kinematics.sensitivity import N_PARAMETERS, PARAMETER_SLICES, tcp_geometry_jacobian
 
