@@ -19,6 +19,7 @@ SHARED_JOINT_TOL = 1e-9
 #: Distinct joints must be at least this far apart [length scales] (else a typo, not a layout).
 MIN_ANCHOR_SEPARATION = 1e-3
 
+
 def joint_groups(anchors: np.ndarray, scale: float | None = None) -> list[list[int]]:
     """Legs (0-based) grouped by shared joint centre: within ``SHARED_JOINT_TOL`` length scales."""
     a = np.asarray(anchors, dtype=float)
