@@ -7,6 +7,7 @@ Public entry points::
     q = hexapod.configuration(pose)      # full Pinocchio configuration of a platform pose
 """
 
+from hexapod.actuators import ActuatorConvention
 from hexapod.errors import (
     ConfigError,
     DataError,
@@ -20,6 +21,7 @@ from hexapod.geometry import HexapodGeometry
 from hexapod.model import Closure, Hexapod, shipped_urdf_path
 
 __all__ = [
+    "ActuatorConvention",
     "Closure",
     "ConfigError",
     "DataError",

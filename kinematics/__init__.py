@@ -1,4 +1,4 @@
-"""Geometry maths of a 6-6 hexapod: inverse and forward kinematics, Jacobians, covariance.
+"""Geometry maths of a six-strut hexapod (6-6, 6-3, 3-3): IK, FK, frames, Jacobians, covariance.
 
 This package takes anchor arrays or a ``pinocchio.Model``; it never imports
 ``hexapod``.
@@ -15,9 +15,11 @@ from kinematics.covariance import (
     region_scale,
     validate_linear_law,
 )
-from kinematics.differential import fk_jacobian, singularity_measures
+from kinematics.differential import dimensionless_jacobian, fk_jacobian, singularity_measures
 from kinematics.errors import GeometryError, KinematicsError
+from kinematics.euler import from_euler, to_euler
 from kinematics.forward import BatchResult, FKStatus, ForwardResult, ForwardSolver
+from kinematics.frames import FramePose, frame_covariance, frame_pose, solve_frame
 from kinematics.inverse import (
     StrutLimits,
     check_reachable,
@@ -30,7 +32,12 @@ from kinematics.inverse import (
     strut_vectors,
     universal_joint_angles,
 )
-from kinematics.model_anchors import ModelAnchors, minimal_model, read_model_anchors
+from kinematics.model_anchors import (
+    ModelAnchors,
+    anchor_length_scale,
+    minimal_model,
+    read_model_anchors,
+)
 from kinematics.se3 import (
     as_xyzquat,
     matrix_to_quaternion,
@@ -68,12 +75,14 @@ __all__ = [
     "FKStatus",
     "ForwardResult",
     "ForwardSolver",
+    "FramePose",
     "GeometryError",
     "KinematicsError",
     "LinearLawValidation",
     "ModelAnchors",
     "PoseCovariance",
     "StrutLimits",
+    "anchor_length_scale",
     "anchor_motion",
     "anchor_skews",
     "as_xyzquat",
@@ -82,7 +91,11 @@ __all__ = [
     "coupling_from_lengths",
     "coupling_from_rates",
     "coupling_from_twist_inputs",
+    "dimensionless_jacobian",
     "fk_jacobian",
+    "frame_covariance",
+    "frame_pose",
+    "from_euler",
     "ik_jacobian",
     "joint_cone_angles",
     "leg_frame_rotations",
@@ -100,6 +113,7 @@ __all__ = [
     "se3_to_xyzquat",
     "singularity_measures",
     "solve_all",
+    "solve_frame",
     "strut_directions",
     "strut_lengths",
     "strut_rates",
@@ -107,6 +121,7 @@ __all__ = [
     "tcp_adjoint",
     "tcp_geometry_jacobian",
     "tcp_offset_jacobian",
+    "to_euler",
     "transverse_specific_force",
     "universal_joint_angles",
     "validate_linear_law",
