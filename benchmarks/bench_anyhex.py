@@ -57,15 +57,15 @@ def run() -> dict[str, dict[str, float]]:
             steps = []
 
             def follow(L_path: np.ndarray = L_path, solver: ForwardSolver = solver,
-                       steps: list = steps) -> None:
-                solver.reset(scaled(path[0]))
+                       steps: list = steps, start: np.ndarray = scaled(path[0])) -> None:
+                solver.reset(start)
                 steps.clear()
                 for L in L_path:
                     steps.append(solver.solve(L).iterations)
 
             t_single = median_seconds(follow, repeats=5) / N_TRAJECTORY
             L_batch = strut_lengths(a, b, scaled(batch_poses))
-            t_batch = median_seconds(lambda: solver.solve_batch(L_batch), repeats=3)
+            t_batch = median_seconds(lambda s=solver, L=L_batch: s.solve_batch(L), repeats=3)
             res = solver.solve_batch(L_batch)
             res.poses[:, :3] /= k
             err_t, err_r = _relative_errors(batch_poses, res.poses, g.length_scale)

@@ -52,7 +52,7 @@ def _readonly(values: Any, shape: tuple[int, ...], name: str) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class HexapodGeometry:
-    """Immutable description of a 6-6 hexapod.
+    """Immutable description of a six-strut hexapod (6-6, 6-3, 3-6 or 3-3 layout).
 
     Attributes
     ----------
