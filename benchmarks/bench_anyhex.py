@@ -54,10 +54,11 @@ def run() -> dict[str, dict[str, float]]:
             a, b = k * g.base_anchors, k * g.platform_anchors
             solver = ForwardSolver.from_model(minimal_model(a, b), home=scaled(g.home_pose))
             L_path = strut_lengths(a, b, scaled(path))
-            steps = []
+            steps: list[int] = []
+            start = scaled(path[0])
 
             def follow(L_path: np.ndarray = L_path, solver: ForwardSolver = solver,
-                       steps: list = steps, start: np.ndarray = scaled(path[0])) -> None:
+                       steps: list[int] = steps, start: np.ndarray = start) -> None:
                 solver.reset(start)
                 steps.clear()
                 for L in L_path:
