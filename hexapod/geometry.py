@@ -168,7 +168,10 @@ class HexapodGeometry:
             platform_angles += [centre - math.pi / 3 + ap / 2, centre + math.pi / 3 - ap / 2]
 
         def circle(radius: float, angles: list[float]) -> np.ndarray:
-            return np.array([[radius * math.cos(t), radius * math.sin(t), 0.0] for t in angles])
+            xy = np.array([[radius * math.cos(t), radius * math.sin(t), 0.0] for t in angles])
+            # sin(pi) is 1.2e-16, not 0: snap such round-off so the URDF (which writes |x| <
+            # 1e-15 as 0) and the model read back from it hold the very same anchors
+            return np.where(np.abs(xy) < 1e-14 * radius, 0.0, xy)
 
         return cls(
             base_anchors=circle(base_radius, base_angles),

@@ -178,3 +178,30 @@ def test_a_shared_joint_has_one_anchor_error_in_the_budget():
     assert np.linalg.matrix_rank(S[6:24]) == 9
     (S66,) = source_factors(HexapodGeometry.default(), [BaseAnchorErrors()], g.home_pose)
     assert np.linalg.matrix_rank(S66[6:24]) == 18
+
+
+def test_estimator_on_a_3_3_machine_beats_its_encoder():
+    """Twin run and pose estimator on a 3-3 machine, through the compiled step."""
+    from hexapod.pipeline import PoseEstimator, accuracy, encoder_only_poses
+    from hexapod.pipeline.fast_step import FastStep
+    from hexapod.twin.hexapod_twin import simulate_hexapod
+    from hexapod.twin.toolpath import MotionLimits, concatenate, linear_move
+
+    g = machine("3-3")
+    hexapod = Hexapod.from_geometry(g)
+    solver = ForwardSolver.from_model(hexapod.model, home=g.home_pose)
+    home = g.T_base_home * g.T_platform_tcp
+    goal = home * pin.SE3(pin.exp3(np.array([0.0, 0.01, 0.0])), np.array([0.03, 0.02, -0.01]))
+    limits = MotionLimits(feed=0.1, accel=1.5, jerk=30.0)
+    path = concatenate(linear_move(home, goal, limits, dt=1e-4, dwell=0.3),
+                       linear_move(goal, home, limits, dt=1e-4, dwell=0.3))
+    rec = simulate_hexapod(hexapod, path, seed=3, solver=solver).recording
+    est = PoseEstimator(hexapod, solver=solver)
+    fused = est.run(rec)
+    assert isinstance(est._fast, FastStep)  # the compiled step was built for this machine
+    skip = 200  # the 0.2 s warm-up
+    encoder = accuracy(encoder_only_poses(hexapod, rec, solver), rec.reference, skip=skip)
+    # measured on this seed: encoder 15.5 µm rms, fused 12.1 µm (0.78; the default machine's
+    # short run gives 0.79); deterministic, so 0.9 leaves room for round-off yet fails if fusion breaks
+    fused_rms = accuracy(fused.poses, rec.reference, skip=skip).position_rms_um
+    assert fused_rms <= 0.9 * encoder.position_rms_um
