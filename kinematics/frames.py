@@ -69,7 +69,10 @@ def frame_covariance(P_platform: np.ndarray, T_platform_frame: np.ndarray | pin.
 
 
 def named_frame(anchors: ModelAnchors, frame: str | np.ndarray | pin.SE3) -> np.ndarray:
-    """``T_platform_frame`` (7,) of ``"platform"``, ``"tcp"`` (from the model) or an explicit pose."""
+    """``T_platform_frame`` (7,) of ``"platform"``, ``"tcp"`` (from the model) or an explicit pose.
+
+    Any other frame of a Pinocchio model: :func:`kinematics.model_anchors.frame_in_platform`.
+    """
     if isinstance(frame, str):
         if frame == "platform":
             return _IDENTITY.copy()

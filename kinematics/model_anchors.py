@@ -243,6 +243,23 @@ def read_model_anchors(
     return ModelAnchors(base, plat, offset, np.minimum(lo, 1e300), np.minimum(hi, 1e300), tcp)
 
 
+def frame_in_platform(model: pin.Model, frame: str, *, platform_joint: str = "platform_joint") -> np.ndarray:
+    """``T_platform_frame`` (7,) XYZQUAT of a model frame fixed to the platform (a TCP, a pivot).
+
+    For :func:`kinematics.frames.solve_frame`. Raises ``GeometryError`` if the frame is missing or
+    does not move with the platform joint.
+    """
+    fid = _frame_id(model, frame)
+    if not model.existJointName(platform_joint):
+        raise GeometryError(f"joint {platform_joint!r}: not in model {model.name!r}")
+    jp = model.getJointId(platform_joint)
+    if model.frames[fid].parentJoint != jp:
+        raise GeometryError(f"frame {frame!r}: not attached to {platform_joint!r}")
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, pin.neutral(model))
+    return pin.SE3ToXYZQUAT(data.oMi[jp].inverse() * data.oMf[fid])
+
+
 def minimal_model(
     base_anchors: np.ndarray,
     platform_anchors: np.ndarray,

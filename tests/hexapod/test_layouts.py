@@ -88,6 +88,23 @@ def test_budget_linear_law_holds(built):
     assert np.abs(check.mc_std / check.linear_std - 1).max() < 0.05
 
 
+def test_budget_report_of_a_3_3_machine(tmp_path):
+    """The whole budget study and its report, on a small grid (the report's own code paths)."""
+    from hexapod.budget import BudgetSpec, GridSpec, run_study, write_report
+
+    geometry = machine("3-3")
+    spec = BudgetSpec(full_grid_points=3, validation_points=2, monte_carlo_samples=400,
+                      grid=GridSpec(points=5))
+    study = run_study(geometry, spec)
+    report = write_report(study, tmp_path).read_text()
+    assert report.startswith("# Accuracy budget")
+    # 400 samples estimate a std to 1/sqrt(800) = 3.5 % (1σ): 15 % is > 4σ over 65 x 6 values
+    assert (study.validation.failed == 0).all()
+    assert np.abs(study.validation.relative_difference).max() < 0.15
+    grid = study.full_grid
+    assert grid.reachable.any() and np.isfinite(grid.position_std[grid.reachable]).all()
+
+
 def test_too_many_legs_on_one_joint_and_singular_home_are_refused():
     g = HexapodGeometry.default()
     with pytest.raises(GeometryError, match="condition number"):

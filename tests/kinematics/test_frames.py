@@ -7,9 +7,10 @@ import pinocchio as pin
 import pytest
 
 from kinematics import ForwardSolver, check_reachable, ik_jacobian, strut_lengths
-from kinematics.errors import KinematicsError
+from kinematics.errors import GeometryError, KinematicsError
 from kinematics.euler import from_euler
 from kinematics.frames import compose, frame_covariance, frame_pose, inverse, named_frame, solve_frame
+from kinematics.model_anchors import frame_in_platform
 from kinematics.se3 import xyzquat_to_se3
 
 
@@ -77,6 +78,17 @@ def test_solve_frame_pose_and_covariance_against_finite_differences(solver, geom
     assert np.allclose(tcp.homogeneous, (xyzquat_to_se3(x) * geometry.T_platform_tcp).homogeneous)
     with pytest.raises(KinematicsError, match="frame: 'pivot'; expected 'platform', 'tcp'"):
         named_frame(solver.anchors, "pivot")
+
+
+def test_any_model_frame_on_the_platform(hexapod, geometry):
+    model = hexapod.model.copy()
+    T_pf = pin.SE3(pin.exp3(np.array([0.1, 0.2, -0.3])), np.array([0.02, -0.04, 0.15]))
+    jp = model.getJointId("platform_joint")
+    model.addFrame(pin.Frame("pivot", jp, T_pf, pin.FrameType.OP_FRAME))
+    assert np.allclose(xyzquat_to_se3(frame_in_platform(model, "pivot")).homogeneous, T_pf.homogeneous)
+    assert np.allclose(frame_in_platform(model, "tcp"), geometry.tcp_offset)
+    with pytest.raises(GeometryError, match="frame 'leg1_rod': not attached to 'platform_joint'"):
+        frame_in_platform(model, "leg1_rod")
 
 
 def test_ik_helpers_take_se3_and_batches(geometry):
