@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 from estimation import lazy_attributes
 
 if TYPE_CHECKING:
+    from hexapod.actuators import ActuatorConvention
     from hexapod.errors import (
         ConfigError,
         DataError,
@@ -35,6 +36,7 @@ if TYPE_CHECKING:
 # Importing the package stays cheap (the command line's --help must not load the
 # whole numerical stack): each name is imported from its module on first use.
 _EXPORTS: dict[str, str] = {
+    "ActuatorConvention": "hexapod.actuators",
     "ConfigError": "hexapod.errors",
     "DataError": "hexapod.errors",
     "EstimationError": "hexapod.errors",
@@ -49,6 +51,7 @@ _EXPORTS: dict[str, str] = {
 }
 
 __all__ = [
+    "ActuatorConvention",
     "Closure",
     "ConfigError",
     "DataError",

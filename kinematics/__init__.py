@@ -1,4 +1,4 @@
-"""Geometry maths of a 6-6 hexapod: inverse and forward kinematics, Jacobians, covariance.
+"""Geometry maths of a six-strut hexapod (6-6, 6-3, 3-3): IK, FK, frames, Jacobians, covariance.
 
 This package takes anchor arrays or a ``pinocchio.Model``; it never imports
 ``hexapod``.
@@ -26,6 +26,7 @@ if TYPE_CHECKING:
         validate_linear_law,
     )
     from kinematics.differential import (
+        dimensionless_jacobian,
         fk_jacobian,
         singularity_measures,
     )
@@ -33,12 +34,14 @@ if TYPE_CHECKING:
         GeometryError,
         KinematicsError,
     )
+    from kinematics.euler import from_euler, to_euler
     from kinematics.forward import (
         BatchResult,
         FKStatus,
         ForwardResult,
         ForwardSolver,
     )
+    from kinematics.frames import FramePose, frame_covariance, frame_pose, solve_frame
     from kinematics.inverse import (
         StrutLimits,
         check_reachable,
@@ -53,6 +56,7 @@ if TYPE_CHECKING:
     )
     from kinematics.model_anchors import (
         ModelAnchors,
+        anchor_length_scale,
         minimal_model,
         read_model_anchors,
     )
@@ -83,7 +87,6 @@ if TYPE_CHECKING:
         strut_rates,
         transverse_specific_force,
     )
-
 # Importing the package stays cheap (the command line's --help must not load the
 # whole numerical stack): each name is imported from its module on first use.
 _EXPORTS: dict[str, str] = {
@@ -139,6 +142,14 @@ _EXPORTS: dict[str, str] = {
     "coupling_from_twist_inputs": "kinematics.strut_motion",
     "strut_rates": "kinematics.strut_motion",
     "transverse_specific_force": "kinematics.strut_motion",
+    "dimensionless_jacobian": "kinematics.differential",
+    "from_euler": "kinematics.euler",
+    "to_euler": "kinematics.euler",
+    "FramePose": "kinematics.frames",
+    "frame_covariance": "kinematics.frames",
+    "frame_pose": "kinematics.frames",
+    "solve_frame": "kinematics.frames",
+    "anchor_length_scale": "kinematics.model_anchors",
 }
 
 __all__ = [
@@ -150,12 +161,14 @@ __all__ = [
     "FKStatus",
     "ForwardResult",
     "ForwardSolver",
+    "FramePose",
     "GeometryError",
     "KinematicsError",
     "LinearLawValidation",
     "ModelAnchors",
     "PoseCovariance",
     "StrutLimits",
+    "anchor_length_scale",
     "anchor_motion",
     "anchor_skews",
     "as_xyzquat",
@@ -164,7 +177,11 @@ __all__ = [
     "coupling_from_lengths",
     "coupling_from_rates",
     "coupling_from_twist_inputs",
+    "dimensionless_jacobian",
     "fk_jacobian",
+    "frame_covariance",
+    "frame_pose",
+    "from_euler",
     "ik_jacobian",
     "joint_cone_angles",
     "leg_frame_rotations",
@@ -182,6 +199,7 @@ __all__ = [
     "se3_to_xyzquat",
     "singularity_measures",
     "solve_all",
+    "solve_frame",
     "strut_directions",
     "strut_lengths",
     "strut_rates",
@@ -189,6 +207,7 @@ __all__ = [
     "tcp_adjoint",
     "tcp_geometry_jacobian",
     "tcp_offset_jacobian",
+    "to_euler",
     "transverse_specific_force",
     "universal_joint_angles",
     "validate_linear_law",

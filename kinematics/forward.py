@@ -14,15 +14,18 @@ compiler exists, and the Python loop only re-enters it if the residual has not y
 converged. The batch form maps the same function over rows with threads.
 
 Failure is explicit. A single solve raises :class:`KinematicsError`; a batch sets a
-per-row :class:`FKStatus`. The thresholds (module constants, overridable per solver):
+per-row :class:`FKStatus`. The thresholds are relative to the machine's length scale ``ℓ``
+(:func:`kinematics.model_anchors.anchor_length_scale`, the mean anchor radius), so that a
+model in mm behaves exactly as the same model in m; the solver's attributes hold them in
+the model's own length unit (module constants, overridable per solver):
 
-- ``RESIDUAL_TOL`` = 1e-12 m: max |r_i| for convergence, far below any sensor
-  resolution yet ~10⁴ above the round-off of a 1 m length.
+- ``RESIDUAL_TOL`` = 1e-12 ℓ: max |r_i| for convergence, far below any sensor
+  resolution yet ~10⁴ above the round-off of a length of the machine's size.
 - ``MAX_CONDITION`` = 1e6: limit on the Frobenius condition number
-  ``κ_F = ‖J‖_F ‖J⁻¹‖_F`` of the IK Jacobian at the solution (J in m/m and m/rad;
-  ``κ₂ ≤ κ_F ≤ 6 κ₂``). Beyond it a 1 µm length error may move the pose by ~1 m
-  or 1 rad relative to the machine scale: the pose is not trusted.
-- ``MAX_JUMP`` = (0.5 m, 1.0 rad): the solution may not lie further than this from
+  ``κ_F = ‖J‖_F ‖J⁻¹‖_F`` of the dimensionless IK Jacobian at the solution (J in ℓ/ℓ and
+  ℓ/rad; ``κ₂ ≤ κ_F ≤ 6 κ₂``). Beyond it a length error of 1e-6 ℓ may move the pose by ~ℓ
+  or 1 rad: the pose is not trusted.
+- ``MAX_JUMP`` = (1 ℓ, 1.0 rad): the solution may not lie further than this from
   the guess (translation distance, rotation angle); Newton from a guess far from any solution may
   otherwise land on another assembly mode and return it as if it were the one sought.
 - ``MAX_ITER`` = 40 Newton steps in total.
@@ -41,9 +44,11 @@ from kinematics.errors import KinematicsError
 from kinematics.forward_codegen import NewtonRunner, newton_functions
 from kinematics.model_anchors import DEFAULT_CLOSURES, ModelAnchors, read_model_anchors
 
+#: Convergence tolerance on the length residual [length scales ℓ].
 RESIDUAL_TOL = 1e-12
 MAX_CONDITION = 1e6
-MAX_JUMP = (0.5, 1.0)
+#: Largest accepted distance from the guess [length scales ℓ, rad].
+MAX_JUMP = (1.0, 1.0)
 MAX_ITER = 40
 #: Largest meaningful ``max_condition``: κ_F saturates near sqrt(36 / RIDGE) ≈ 6e7.
 MAX_CONDITION_LIMIT = 1e7
@@ -81,6 +86,11 @@ class ForwardResult:
     residual: float
     condition: float
 
+    @property
+    def xyzquat(self) -> np.ndarray:
+        """``pose`` as XYZQUAT (7,), the batch functions' pose type."""
+        return pin.SE3ToXYZQUAT(self.pose)
+
 
 @dataclass(frozen=True)
 class BatchResult:
@@ -102,13 +112,20 @@ class BatchResult:
         """(N,) bool: rows holding a trusted pose."""
         return self.status == FKStatus.OK
 
+    def as_se3(self) -> list[pin.SE3 | None]:
+        """``poses`` as a list of ``pinocchio.SE3`` (None in rows that are not OK)."""
+        return [pin.XYZQUATToSE3(x) if ok else None for x, ok in zip(self.poses, self.ok, strict=True)]
+
 
 def mid_stroke_pose(anchors: ModelAnchors) -> np.ndarray:
     """XYZQUAT (7,) of an untilted pose above the base whose mean strut length is mid-stroke.
 
     A default start and home pose when the caller gives none.
     """
-    target = float(np.mean((anchors.length_min + np.minimum(anchors.length_max, 1e3)) / 2))
+    # an unlimited stroke (length_max stored as 1e300) is taken as 4 length scales long
+    lo = np.maximum(anchors.length_min, 0.0)
+    hi = np.where(anchors.length_max >= 1e299, lo + 4 * anchors.length_scale, anchors.length_max)
+    target = float(np.mean((lo + hi) / 2))
     xy = anchors.base_anchors.mean(axis=0) - anchors.platform_anchors.mean(axis=0)
     planar = anchors.platform_anchors + xy - anchors.base_anchors
     # mean_i sqrt(h_i² + (z + dz_i)²) = target, monotonic in z above the base: bisection
@@ -149,8 +166,14 @@ class ForwardSolver:
         Closure geometry (from :func:`read_model_anchors`).
     home : pinocchio.SE3 or (7,) XYZQUAT, optional
         Start pose of the first solve and after :meth:`reset`; default :func:`mid_stroke_pose`.
-    residual_tol, max_condition, max_jump, max_iter :
-        Failure thresholds, see the module docstring.
+    residual_tol : float, optional
+        Convergence tolerance on the length residual [model length unit]; default
+        ``RESIDUAL_TOL · ℓ``.
+    max_jump : (float, float), optional
+        Largest distance of the solution from its guess [model length unit, rad]; default
+        ``(MAX_JUMP[0] · ℓ, MAX_JUMP[1])``.
+    max_condition, max_iter :
+        Failure thresholds, see the module docstring (κ_F is dimensionless).
     compile : bool or None
         Compile the Newton function to C (None: when a C compiler is found).
     n_threads : int or None
@@ -159,9 +182,9 @@ class ForwardSolver:
 
     anchors: ModelAnchors
     home: pin.SE3 | np.ndarray | None = None
-    residual_tol: float = RESIDUAL_TOL
+    residual_tol: float | None = None
     max_condition: float = MAX_CONDITION
-    max_jump: tuple[float, float] = MAX_JUMP
+    max_jump: tuple[float, float] | None = None
     max_iter: int = MAX_ITER
     compile: bool | None = None
     n_threads: int | None = None
@@ -173,6 +196,16 @@ class ForwardSolver:
             raise ConfigError(
                 f"max_condition: {self.max_condition:g}; expected in [1, {MAX_CONDITION_LIMIT:g}] "
                 "(the ridge of the Newton normal equations caps κ_F near 6e7)"
+            )
+        ell = self.anchors.length_scale
+        if self.residual_tol is None:
+            self.residual_tol = RESIDUAL_TOL * ell
+        if self.max_jump is None:
+            self.max_jump = (MAX_JUMP[0] * ell, MAX_JUMP[1])
+        self.max_jump = (float(self.max_jump[0]), float(self.max_jump[1]))
+        if not (self.residual_tol > 0 and self.max_jump[0] > 0 and self.max_jump[1] > 0):
+            raise ConfigError(
+                f"residual_tol, max_jump: {self.residual_tol!r}, {self.max_jump!r}; expected > 0"
             )
         home = mid_stroke_pose(self.anchors) if self.home is None else self.home
         self.home = _as_xyzquat(home, "home")
@@ -263,15 +296,15 @@ class ForwardSolver:
     def solve_batch(
         self,
         lengths: np.ndarray,
-        guess: pin.SE3 | np.ndarray | None = None,
+        guess: pin.SE3 | np.ndarray | list[pin.SE3] | None = None,
         *,
         max_iter: int | None = None,
         check_jump: bool = True,
     ) -> BatchResult:
         """Poses (N, 7) XYZQUAT for lengths (N, 6) [m], in one threaded call.
 
-        Every row starts from ``guess``: one pose (SE3 or (7,)) for all rows, an (N, 7) array,
-        or by default the home pose. Does not touch the warm start of :meth:`solve`.
+        Every row starts from ``guess``: one pose (SE3 or (7,)) for all rows, an (N, 7) array
+        or a list of N SE3, or by default the home pose. Does not touch the warm start of :meth:`solve`.
         Failed rows get NaN poses and a non-OK ``status``; nothing is raised for them.
         ``max_iter`` overrides the solver's step budget; ``check_jump=False`` accepts
         solutions however far from their start (multi-start search, :func:`solve_all`).
@@ -284,6 +317,10 @@ class ForwardSolver:
             x0 = np.broadcast_to(self.home, (n, 7))
         elif isinstance(guess, pin.SE3) or np.shape(guess) == (7,):
             x0 = np.broadcast_to(_as_xyzquat(guess, "guess"), (n, 7))
+        elif isinstance(guess, list | tuple) and guess and isinstance(guess[0], pin.SE3):
+            x0 = np.stack([_as_xyzquat(T, "guess") for T in guess])
+            if x0.shape != (n, 7):
+                raise KinematicsError(f"guess: {len(guess)} poses; expected 1 or {n}")
         else:
             x0 = np.asarray(guess, dtype=float)
             if x0.shape != (n, 7):

@@ -1,4 +1,4 @@
-"""Twins of machines the project never saw: every strut's parameters drawn at random.
+"""Twins of machines the project never saw (every strut's parameters drawn at random), and the oracle.
 
 Accuracy claims are tested on these, not on the default twin the code was
 developed on: structural modes and damping log-uniform over a wide range,
@@ -9,12 +9,14 @@ error each drawn per strut. Deterministic for a seed.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from estimation.filters.models import StrutModelSpec
 from estimation.sensors.accelerometer import AccelerometerSpec
 from estimation.sensors.encoder import EncoderSpec
+from hexapod.pipeline.settings import EstimatorSettings
 from hexapod.twin.hexapod_twin import HexapodTwinSpec
 from hexapod.twin.strut_bed import StrutBedSpec
 from hexapod.twin.toolpath import MotionLimits
@@ -80,4 +82,26 @@ def random_twin(seed: int, ranges: StrutRanges = StrutRanges(),
     return HexapodTwinSpec(struts=struts, limits=MotionLimits() if limits is None else limits)
 
 
-__all__ = ["StrutRanges", "random_strut", "random_twin"]
+__all__ = ["StrutRanges", "random_strut", "random_twin", "told_settings"]
+
+
+def told_settings(spec: HexapodTwinSpec | None = None, base: EstimatorSettings | None = None
+                  ) -> EstimatorSettings:
+    """Estimator settings told the twin's true strut modes: an oracle for tests and benchmarks.
+
+    A real machine's modes are identified from its data
+    (:func:`hexapod.pipeline.identify_machine`); on a twin the truth is known,
+    and the estimator given it is the bound identification is measured
+    against. The other fields of the strut model are nominal (accelerometer
+    white noise, a C5 screw's nut offset), the sensor response is the
+    accelerometer's data sheet (``bandwidth_hz``, ``bandwidth_order``).
+    """
+    spec = HexapodTwinSpec() if spec is None else spec
+    base = EstimatorSettings() if base is None else base
+    filters = tuple(
+        replace(StrutModelSpec(), mode_frequency_hz=s.mode_frequency_hz,
+                mode_damping=s.mode_damping, nut_std_m=6e-6, nut_frequency_hz=3.0,
+                nut_damping=1.0, accel_bandwidth_hz=s.accelerometer.bandwidth_hz,
+                accel_bandwidth_order=min(s.accelerometer.bandwidth_order, 4))
+        for s in spec.struts)
+    return base.with_filters(filters, "told the twin's true modes")
