@@ -1,0 +1,16 @@
+"""Sensor-fault detection of one strut (or a batch of struts): batch and streaming forms."""
+
+from estimation.faults.detect import detect_faults
+from estimation.faults.spec import FaultReport, FaultSpec, FaultThresholds, SensorFault, fault_thresholds
+from estimation.faults.stream import FaultMonitor, FaultMonitorState
+
+__all__ = [
+    "FaultMonitor",
+    "FaultMonitorState",
+    "FaultReport",
+    "FaultSpec",
+    "FaultThresholds",
+    "SensorFault",
+    "detect_faults",
+    "fault_thresholds",
+]
