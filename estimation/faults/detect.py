@@ -206,7 +206,8 @@ def detect_faults(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
     dead = dead_value(acc, thr)
     run = np.arange(N) - np.maximum.accumulate(np.where(dead, -1, np.arange(N)), axis=-1)
     drop = ~np.isfinite(acc) | (run >= thr.n_dropout)
-    acc_h = _hold(acc, ~drop)
+    # Dead values are held from their first sample on, before they count as a dropout.
+    acc_h = _hold(acc, np.isfinite(acc) & ~dead)
     enc_h = _hold(enc, np.isfinite(enc))
     d2 = second_difference(enc_h, dt)
     jump = np.abs(d2) > thr.jump_m / (dt * dt)

@@ -127,7 +127,7 @@ class FaultMonitor:
                             f"period {thr.dt!r} s later (no gaps)")
         dead_run = np.where(dead, s.dead_run + 1, 0)
         drop = ~np.isfinite(acc) | (dead_run >= thr.n_dropout)
-        acc_h = np.where(drop, s.acc_prev, acc)
+        acc_h = np.where(~np.isfinite(acc) | dead, s.acc_prev, acc)
         enc_h = np.where(np.isfinite(enc), enc, s.enc_prev[..., 1])
         if s.k >= 2:
             d2 = (enc_h - 2 * s.enc_prev[..., 1] + s.enc_prev[..., 0]) / (thr.dt * thr.dt)

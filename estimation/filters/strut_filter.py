@@ -11,13 +11,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import ArrayLike
 
 from estimation.consistency.gate import NisGate
+from estimation.consistency.monitor import MonitorSpec, monitor_init, monitor_step
 from estimation.correction.rests import detect_rests
 from estimation.correction.temperature import compensate_temperature
 from estimation.errors import DataError
-from estimation.filters.kalman import innovation, predict, run_filter, update
+from estimation.faults.detect import detect_faults
+from estimation.faults.spec import ACCEL_FAULTS, FaultSpec, SensorFault
+from estimation.filters.kalman import FilterRun, innovation, predict, update
 from estimation.filters.models import StateSpaceModel, StrutModelSpec, strut_model
 from estimation.filters.smoother import rts_smooth
 from estimation.sensors.accelerometer import (
@@ -25,13 +29,21 @@ from estimation.sensors.accelerometer import (
     check_accelerometer_units,
     detect_saturation,
 )
+from estimation.sensors.encoder import EncoderSpec
 from estimation.sensors.validation import as_time, sample_period
 
 __all__ = ["FLAGS", "FilterState", "FusedStrut", "StepResult", "StrutFilter", "fuse_strut"]
 
-#: Bits of the per-sample ``flags`` of :class:`FusedStrut`.
+#: Bits of the per-sample ``flags`` of :class:`FusedStrut`. Each
+#: :class:`~estimation.faults.SensorFault` ``f`` is the bit ``f << 5``
+#: (``accel_stuck`` ... ``encoder_jump``); ``model_mismatch``: the consistency
+#: monitor de-weights the accelerometer and the output leans toward the
+#: encoder; ``encoder_gate_overridden``: the gate would have rejected the
+#: encoder again during a mismatch and was overruled.
 FLAGS = {"encoder_missing": 1, "encoder_gated": 2, "accel_missing": 4,
-         "accel_saturated": 8, "accel_gated": 16}
+         "accel_saturated": 8, "accel_gated": 16,
+         **{f"{kind.name.lower()}": int(kind) << 5 for kind in SensorFault},
+         "model_mismatch": 1 << 11, "encoder_gate_overridden": 1 << 12}
 
 
 @dataclass(frozen=True)
@@ -151,12 +163,66 @@ def _first_rest_mean(t: np.ndarray, encoder: np.ndarray, accel: np.ndarray) -> f
     return float(np.mean(window))
 
 
+@dataclass(frozen=True)
+class _MonitoredRun:
+    run: FilterRun
+    r_accel_factor: np.ndarray
+    overridden: np.ndarray
+
+
+def _run_monitored(model: StateSpaceModel, z: np.ndarray, x0: np.ndarray, P0: np.ndarray,
+                   gate: float, monitor: MonitorSpec | None) -> _MonitoredRun:
+    """The gated filter, sample by sample, with the consistency monitor in the loop.
+
+    The monitor judges each innovation against the nominal ``R``; the update
+    then uses the accelerometer variance times the monitor's factor, and the
+    encoder gate is overruled when the monitor says so.
+    """
+    N, (m, n) = z.shape[0], model.H.shape
+    H, F, Q, R0 = model.H, model.F, model.Q, model.R
+    state = None if monitor is None else monitor_init(monitor, model.dt)
+    x, P = x0.copy(), P0.copy()
+    out = {"x_prior": np.empty((N, n)), "P_prior": np.empty((N, n, n)), "x": np.empty((N, n)),
+           "P": np.empty((N, n, n)), "y": np.empty((N, m)), "S": np.empty((N, m, m)),
+           "used": np.empty((N, m), bool), "gated": np.empty((N, m), bool),
+           "nis_channel": np.empty((N, m))}
+    factor, overridden = np.ones(N), np.zeros(N, bool)
+    finite = np.isfinite(z)
+    zf = np.where(finite, z, 0.0)
+    for k in range(N):
+        out["x_prior"][k], out["P_prior"][k] = x, P
+        y, S = innovation(x, P, zf[k], H, R0)
+        s_nom = np.diagonal(S)
+        nis_nom = y * y / s_nom
+        R = R0
+        if state is not None:
+            state, _, f, no_gate = monitor_step(
+                monitor, state, np.where(finite[k], nis_nom, np.nan), y, s_nom,
+                encoder_gate_wanted=bool(finite[k, 0] and nis_nom[0] > gate))
+            factor[k], overridden[k] = float(f), bool(no_gate)
+            if factor[k] > 1.0:
+                R = R0.copy()
+                R[1, 1] *= factor[k]
+        nis_k = y * y / (s_nom + np.diagonal(R - R0))
+        gated = finite[k] & (nis_k > gate)
+        gated[0] &= not overridden[k]
+        use = finite[k] & ~gated
+        x, P, y, S = update(x, P, zf[k], H, R, use=None if use.all() else use)
+        out["x"][k], out["P"][k], out["y"][k], out["S"][k] = x, P, y, S
+        out["used"][k], out["gated"][k], out["nis_channel"][k] = use, gated, nis_nom
+        if k + 1 < N:
+            x, P = predict(x, P, F, Q)
+    return _MonitoredRun(FilterRun(**out), factor, overridden)
+
+
 def fuse_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
                spec: StrutModelSpec | None = None,
                accelerometer: AccelerometerSpec | None = None,
                temperature_c: ArrayLike | None = None,
                gate_probability: float | None = 0.9973, smooth: bool = False,
-               bias_std_m_s2: float = 0.01) -> FusedStrut:
+               bias_std_m_s2: float = 0.01, encoder: EncoderSpec | None = None,
+               faults: FaultSpec | None = None,
+               monitor: MonitorSpec | None = MonitorSpec()) -> FusedStrut:
     """Fuse one strut's encoder and accelerometer into its strut-end motion.
 
     Parameters
@@ -170,13 +236,31 @@ def fuse_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
         Filter tuning (default :class:`StrutModelSpec`).
     accelerometer
         Sensor spec: enables the unit check (volts read as m/s²), saturation
-        flags and, with ``temperature_c`` ``(N,)`` [°C], temperature compensation.
+        flags, the fault detectors (:func:`~estimation.faults.detect_faults`)
+        and, with ``temperature_c`` ``(N,)`` [°C], temperature compensation.
     gate_probability
         NIS gate per channel (None: no gate); rejected samples are flagged.
     smooth
         Rauch–Tung–Striebel smoothing (offline) instead of the causal filter.
     bias_std_m_s2
         Prior std of the bias left after the first-rest mean is removed.
+    encoder
+        Encoder spec for the fault detectors' count allowances (optional).
+    faults
+        Fault detector settings (default :class:`~estimation.faults.FaultSpec`).
+        The recording is judged as a whole (the offline bits: each fault
+        from the start of its evidence window); while an accelerometer fault
+        lasts the accelerometer is left out (the encoder kept), and an
+        encoder jump leaves that encoder sample out. Each is flagged.
+    monitor
+        Model-consistency monitor (None: off). While it reports a mismatch,
+        the accelerometer variance is multiplied by its factor ``f``, the
+        outputs move toward the motor-side (encoder) estimate by ``1 - 1/f``
+        of the model's correction, whose discarded part is added to the
+        position variance, and the samples are flagged ``model_mismatch``.
+        The output does so from ``monitor.window_s`` before the monitor's
+        decision (the evidence it waited for); the filter's own
+        de-weighting stays causal.
 
     Raises
     ------
@@ -205,7 +289,11 @@ def fuse_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
         saturated = np.zeros(t.shape, dtype=bool)
         saturated[finite] = detect_saturation(acc[finite], accelerometer)
         flags[saturated] |= FLAGS["accel_saturated"]
-        acc = np.where(saturated, np.nan, acc)
+        fault_bits = detect_faults(t, enc, acc, accelerometer=accelerometer, encoder=encoder,
+                                   spec=faults).offline_bits
+        flags |= fault_bits << 5
+        acc = np.where(saturated | ((fault_bits & int(ACCEL_FAULTS)) != 0), np.nan, acc)
+        enc = np.where((fault_bits & int(SensorFault.ENCODER_JUMP)) != 0, np.nan, enc)
         if temperature_c is not None:
             acc = compensate_temperature(np.where(np.isfinite(acc), acc, 0.0), temperature_c,
                                          accelerometer) + np.where(np.isfinite(acc), 0.0, np.nan)
@@ -218,15 +306,29 @@ def fuse_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
     # motion start near zero; the bias keeps its first-rest uncertainty.
     P0 = np.diag([spec.r_encoder, 1e-8, 1e-4, spec.nut_std_m**2 + 1e-14, 1e-6, 1e-12, 1e-8,
                   bias_std_m_s2**2])
-    gate = None if gate_probability is None else NisGate(1, probability=gate_probability).threshold
-    z = np.stack([enc, acc], axis=-1)
-    run = run_filter(model, z, x0, P0, gate=gate)
+    gate = np.inf if gate_probability is None else NisGate(1, probability=gate_probability).threshold
+    mon = _run_monitored(model, np.stack([enc, acc], axis=-1), x0, P0, gate, monitor)
+    run = mon.run
     flags[run.gated[:, 0]] |= FLAGS["encoder_gated"]
     flags[run.gated[:, 1]] |= FLAGS["accel_gated"]
+    flags[mon.overridden] |= FLAGS["encoder_gate_overridden"]
     x, P = rts_smooth(model, run) if smooth else (run.x, run.P)
     C = model.C
     out = x @ C.T
     var = np.einsum("ij,...jk,ik->...i", C, P, C)
+    # Toward the encoder: keep 1/f of the model's correction to the motor side.
+    # The recording is judged as a whole, so the output leans toward the
+    # encoder from the start of the window that raised the mismatch.
+    keep = 1.0 / mon.r_accel_factor
+    if monitor is not None:
+        n_back = round(monitor.window_s / dt)
+        keep = np.min(sliding_window_view(np.concatenate([keep, np.full(n_back, keep[-1])]),
+                                          n_back + 1), axis=-1)
+    motor = x[:, :3]
+    out = motor + keep[:, None] * (out - motor)
+    flags[keep < 1.0] |= FLAGS["model_mismatch"]
+    discarded = (1.0 - keep) * (x[:, 3] + x[:, 5])
     return FusedStrut(t=t, position=out[:, 0], velocity=out[:, 1], acceleration=out[:, 2],
-                      position_std=np.sqrt(var[:, 0]), velocity_std=np.sqrt(var[:, 1]),
+                      position_std=np.sqrt(var[:, 0] + discarded**2),
+                      velocity_std=np.sqrt(var[:, 1]),
                       nis=run.nis_channel[:, 0], flags=flags, n_gated=int(run.gated.sum()))

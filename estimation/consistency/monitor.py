@@ -1,0 +1,217 @@
+"""Model-consistency monitor of a strut filter: windowed NIS, whiteness, de-weighting.
+
+Per channel ``j`` (encoder, accelerometer) and strut, from the normalised
+innovation ``u = y / √S`` of each sample:
+
+* the windowed NIS ``m_j``: an exponential average of ``u²`` over
+  ``window_s`` (weight ``α = dt / window_s``), whose consistent value is 1,
+  each sample clipped at the χ²(1) quantile of ``probability`` (an outlier is
+  the gate's business; a wrong model keeps many samples high);
+* the windowed autocorrelation ``ρ_jl`` of ``u`` at lags ``l = 1..max_lag``
+  (the exponential form of :func:`~estimation.consistency.innovation_whiteness`).
+
+For white Gaussian ``u`` the average has ``ν = (2 - α)/α`` equivalent χ²
+degrees of freedom; correlated innovations carry fewer independent samples,
+``ν_eff = ν / (1 + 2 Σ_l ρ_jl²)`` (``u²`` has autocorrelation ``ρ²``), and the
+channel is inconsistent when ``m_j`` exceeds the one-sided
+:func:`~estimation.consistency.chi2_upper` bound of ``ν_eff`` runs at
+``probability``. So the whiteness test widens the bound for a coloured but
+correct model (a real accelerometer's vibration noise is not white) instead
+of raising false alarms; with ``whiteness_limit`` set, a mean ``|ρ|`` above it
+also counts as a mismatch.
+
+While any channel is inconsistent the log of the accelerometer's
+variance factor rises at ``rise_per_s``; otherwise it relaxes at
+``relax_per_s``; the factor stays in ``[1, max_inflation]`` and ``mismatch``
+is raised while it is above 1. The NIS fed in must use the *nominal*
+measurement variance: a monitor judging innovations against its own
+inflated variance would talk itself out of the mismatch.
+
+During a mismatch the encoder (the trusted sensor) may be gated out for at
+most ``max_encoder_gated`` samples in a row: ``do_not_gate_encoder`` says
+so, which stops a cascade where a wrong model gates the encoder, drifts, and
+gates it again.
+
+All functions are pure and batched over leading strut axes ``(...)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from estimation.consistency.bounds import chi2_upper
+from estimation.errors import ConfigError, DataError
+
+__all__ = ["MonitorSpec", "MonitorState", "monitor_init", "monitor_step"]
+
+
+@dataclass(frozen=True)
+class MonitorSpec:
+    """Tuning of :func:`monitor_step` (SI units).
+
+    Attributes
+    ----------
+    window_s
+        Averaging time of the windowed NIS and autocorrelation [s].
+    probability
+        Probability that a consistent channel stays below its bound.
+    max_lag
+        Lags ``1..max_lag`` [samples] of the autocorrelation.
+    max_inflation
+        Largest factor on the accelerometer variance.
+    rise_per_s, relax_per_s
+        Rates of the factor's logarithm [1/s] while inconsistent / consistent.
+    max_encoder_gated
+        Consecutive encoder gates allowed during a mismatch [samples].
+    whiteness_limit
+        Optional mean ``|ρ|`` above which a channel counts as inconsistent;
+        None (default) uses whiteness only to widen the NIS bound.
+    """
+
+    window_s: float = 0.25
+    probability: float = 0.9973
+    max_lag: int = 3
+    max_inflation: float = 1e4
+    rise_per_s: float = 200.0
+    relax_per_s: float = 5.0
+    max_encoder_gated: int = 3
+    whiteness_limit: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("window_s", "rise_per_s", "relax_per_s"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ConfigError(f"MonitorSpec.{name}: {value!r}; expected a finite number > 0")
+        if not 0.0 < self.probability < 1.0:
+            raise ConfigError(f"MonitorSpec.probability: {self.probability!r}; expected in (0, 1)")
+        if not (isinstance(self.max_lag, int) and 1 <= self.max_lag <= 50):
+            raise ConfigError(f"MonitorSpec.max_lag: {self.max_lag!r}; expected an integer 1..50")
+        if not (math.isfinite(self.max_inflation) and self.max_inflation > 1):
+            raise ConfigError(f"MonitorSpec.max_inflation: {self.max_inflation!r}; expected > 1")
+        if not (isinstance(self.max_encoder_gated, int) and self.max_encoder_gated >= 1):
+            raise ConfigError(f"MonitorSpec.max_encoder_gated: {self.max_encoder_gated!r}; "
+                              "expected an integer >= 1")
+        if self.whiteness_limit is not None and not 0.0 < self.whiteness_limit < 1.0:
+            raise ConfigError(f"MonitorSpec.whiteness_limit: {self.whiteness_limit!r}; "
+                              "expected None or in (0, 1)")
+
+
+@dataclass(frozen=True, eq=False)
+class MonitorState:
+    """Explicit state of :func:`monitor_step` (arrays over struts ``(...)``).
+
+    Attributes
+    ----------
+    alpha
+        Weight of a new sample in the windowed averages.
+    bounds
+        ``(n,)`` χ² upper bound of the windowed NIS for ``1..n`` equivalent runs.
+    mean_u2
+        Windowed NIS ``(..., 2)``.
+    mean_lag
+        Windowed ``u_k u_{k-l}`` ``(..., 2, L)``.
+    history
+        Last ``L`` normalised innovations ``(..., 2, L)`` (newest first).
+    log_factor
+        Log of the accelerometer variance factor ``(...)``.
+    encoder_gated_run
+        Consecutive encoder gates so far ``(...)``.
+    """
+
+    alpha: float
+    bounds: np.ndarray
+    mean_u2: np.ndarray
+    mean_lag: np.ndarray
+    history: np.ndarray
+    log_factor: np.ndarray
+    encoder_gated_run: np.ndarray
+
+
+def monitor_init(spec: MonitorSpec, dt: float, shape: tuple[int, ...] = ()) -> MonitorState:
+    """State before the first sample, at sample period ``dt`` [s], for struts of ``shape``."""
+    if not (math.isfinite(dt) and 0 < dt < spec.window_s):
+        raise ConfigError(f"dt: {dt!r}; expected a sample period in (0, window_s = "
+                          f"{spec.window_s}) s")
+    alpha = dt / spec.window_s
+    nu = int((2 - alpha) / alpha)
+    bounds = np.array([chi2_upper(1, n_runs=n, confidence=spec.probability)
+                       for n in range(1, nu + 1)])
+    L = spec.max_lag
+    return MonitorState(alpha=alpha, bounds=bounds, mean_u2=np.ones((*shape, 2)),
+                        mean_lag=np.zeros((*shape, 2, L)), history=np.zeros((*shape, 2, L)),
+                        log_factor=np.zeros(shape), encoder_gated_run=np.zeros(shape, dtype=np.int64))
+
+
+def nis_bound(state: MonitorState) -> np.ndarray:
+    """Bound ``(..., 2)`` of the windowed NIS, widened by the measured autocorrelation."""
+    rho = state.mean_lag / np.maximum(state.mean_u2[..., None], 1e-300)
+    nu_eff = state.bounds.size / (1.0 + 2.0 * np.sum(np.clip(rho, -1, 1) ** 2, axis=-1))
+    idx = np.clip(nu_eff.astype(np.int64), 1, state.bounds.size) - 1
+    return state.bounds[idx]
+
+
+def monitor_step(spec: MonitorSpec, state: MonitorState, nis_channels: ArrayLike,
+                 innovations: ArrayLike, S_diag: ArrayLike, *,
+                 encoder_gate_wanted: ArrayLike | None = None
+                 ) -> tuple[MonitorState, np.ndarray, np.ndarray, np.ndarray]:
+    """Advance the monitor by one sample.
+
+    Parameters
+    ----------
+    spec, state
+        Tuning and the state after the previous sample.
+    nis_channels
+        ``(..., 2)`` per-channel NIS ``y²/S`` against the nominal variance
+        (NaN: channel not measured this sample; it is left out).
+    innovations, S_diag
+        ``(..., 2)`` innovations [m, m/s²] and their nominal variances.
+    encoder_gate_wanted
+        ``(...)`` True where the caller's gate would reject the encoder now.
+
+    Returns
+    -------
+    state, mismatch, r_accel_factor, do_not_gate_encoder
+        New state; ``(...)`` bool model mismatch; ``(...)`` factor >= 1 on the
+        accelerometer variance; ``(...)`` bool: use the encoder even if gated.
+    """
+    nis_v = np.asarray(nis_channels, dtype=float)
+    y = np.asarray(innovations, dtype=float)
+    S = np.asarray(S_diag, dtype=float)
+    shape = state.mean_u2.shape
+    if nis_v.shape != shape or y.shape != shape or S.shape != shape:
+        raise DataError(f"nis_channels, innovations, S_diag: shapes {nis_v.shape}, {y.shape}, "
+                        f"{S.shape}; expected {shape}")
+    if np.any(S[np.isfinite(nis_v)] <= 0):
+        raise DataError("S_diag: a variance <= 0 on a measured channel; expected > 0")
+    seen = np.isfinite(nis_v) & np.isfinite(y)
+    u = np.where(seen, y / np.sqrt(np.where(seen, S, 1.0)), 0.0)
+    a = state.alpha
+    # Winsorised at the scalar χ² quantile of ``probability``: one outlier (the
+    # gate's business) moves the average by at most α·9, a wrong model keeps it up.
+    clipped = np.minimum(np.where(seen, nis_v, 0.0), state.bounds[0])
+    mean_u2 = np.where(seen, (1 - a) * state.mean_u2 + a * clipped, state.mean_u2)
+    mean_lag = np.where(seen[..., None], (1 - a) * state.mean_lag + a * u[..., None] * state.history,
+                        state.mean_lag)
+    history = np.where(seen[..., None],
+                       np.concatenate([u[..., None], state.history[..., :-1]], axis=-1),
+                       state.history)
+    new = replace(state, mean_u2=mean_u2, mean_lag=mean_lag, history=history)
+    bad = mean_u2 > nis_bound(new)
+    if spec.whiteness_limit is not None:
+        rho = mean_lag / np.maximum(mean_u2[..., None], 1e-300)
+        bad |= np.mean(np.abs(rho), axis=-1) > spec.whiteness_limit
+    inconsistent = np.any(bad, axis=-1)
+    dt = a * spec.window_s
+    log_f = np.clip(state.log_factor + np.where(inconsistent, spec.rise_per_s, -spec.relax_per_s) * dt,
+                    0.0, math.log(spec.max_inflation))
+    mismatch = log_f > 0.0
+    wanted = (np.zeros(shape[:-1], dtype=bool) if encoder_gate_wanted is None
+              else np.broadcast_to(np.asarray(encoder_gate_wanted, dtype=bool), shape[:-1]))
+    no_gate = mismatch & wanted & (state.encoder_gated_run >= spec.max_encoder_gated)
+    run = np.where(wanted & ~no_gate, state.encoder_gated_run + 1, 0)
+    new = replace(new, log_factor=log_f, encoder_gated_run=run)
+    return new, mismatch, np.exp(log_f), no_gate
