@@ -18,8 +18,8 @@ from scipy import signal
 from estimation.errors import DataError
 from estimation.faults.detect import (
     bits_of,
-    decide,
     dead_value,
+    decide,
     latch,
     lowpass_sos,
     lowpass_zi,
@@ -97,7 +97,8 @@ class FaultMonitor:
                    np.zeros((*shape, W)), np.zeros((*shape, W)))
         n_sec = self._sos.shape[0]
         return FaultMonitorState(k=0, t_last=t - self._thr.dt, windows=windows,
-                                 dead_run=np.zeros(shape, dtype=np.int64), enc_prev=np.stack([enc_h, enc_h], -1), acc_prev=acc_h,
+                                 dead_run=np.zeros(shape, dtype=np.int64),
+                                 enc_prev=np.stack([enc_h, enc_h], -1), acc_prev=acc_h,
                                  zi_accel=lowpass_zi(self._sos, acc_h),
                                  zi_encoder=np.zeros((n_sec, *shape, 2)),
                                  held=np.zeros((*shape, 4), dtype=np.int8))

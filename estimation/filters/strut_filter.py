@@ -46,6 +46,10 @@ FLAGS = {"encoder_missing": 1, "encoder_gated": 2, "accel_missing": 4,
          "model_mismatch": 1 << 11, "encoder_gate_overridden": 1 << 12}
 
 
+#: The monitor :func:`fuse_strut` runs unless told otherwise (frozen, shared).
+DEFAULT_MONITOR = MonitorSpec()
+
+
 @dataclass(frozen=True)
 class FilterState:
     """Prior at sample ``k``: state ``x`` ``(n,)`` and covariance ``P`` ``(n, n)``."""
@@ -222,7 +226,7 @@ def fuse_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
                gate_probability: float | None = 0.9973, smooth: bool = False,
                bias_std_m_s2: float = 0.01, encoder: EncoderSpec | None = None,
                faults: FaultSpec | None = None,
-               monitor: MonitorSpec | None = MonitorSpec()) -> FusedStrut:
+               monitor: MonitorSpec | None = DEFAULT_MONITOR) -> FusedStrut:
     """Fuse one strut's encoder and accelerometer into its strut-end motion.
 
     Parameters
