@@ -18,56 +18,12 @@ from estimation.faults import FaultMonitor, FaultSpec, SensorFault, detect_fault
 from hexapod.twin.strut_bed import simulate_strut_bed
 
 F = SensorFault
-FAULTY = 1           # the strut that gets the fault
-START, STOP = 1200, 1700   # during the first move (1.0-2.0 s)
+
+KINDS = ["stuck", "sign", "scale_up", "scale_down", "nan", "zeros", "noise", "jump"]
 
 
-def _batch(clean_runs):
-    t = clean_runs[0][1].t
-    enc = np.stack([run.encoder for _, run in clean_runs])
-    acc = np.stack([run.accel for _, run in clean_runs])
-    return t, enc, acc
-
-
-def _inject(kind: str, enc: np.ndarray, acc: np.ndarray, rng: np.random.Generator):
-    enc, acc = enc.copy(), acc.copy()
-    a, sl = acc[FAULTY], slice(START, STOP)
-    bias = a[:900].mean()
-    if kind == "stuck":
-        a[sl] = a[START]
-    elif kind == "sign":
-        a[sl] = 2 * bias - a[sl]
-    elif kind == "scale_up":
-        a[sl] = bias + 3.0 * (a[sl] - bias)
-    elif kind == "scale_down":
-        a[sl] = bias + 0.3 * (a[sl] - bias)
-    elif kind == "nan":
-        a[1300:1340] = np.nan
-    elif kind == "zeros":
-        a[1300:1340] = 0.0
-    elif kind == "noise":       # 0.3 m/s² rms broadband at the rest between the moves
-        a[2050:2450] += 0.3 * rng.standard_normal(400)
-    elif kind == "jump":        # a 100 µm count glitch lasting 20 samples
-        enc[FAULTY, 1500:1520] += 1e-4
-    return enc, acc
-
-
-# kind: (fault bit, injected samples [start, stop), largest onset delay [samples])
-CASES = {
-    "stuck": (F.ACCEL_STUCK, (START, STOP), 50),       # one stuck window (0.05 s)
-    "sign": (F.ACCEL_SIGN_FLIP, (START, STOP), 250),   # one gain window (0.25 s)
-    "scale_up": (F.ACCEL_SCALE, (START, STOP), 250),
-    "scale_down": (F.ACCEL_SCALE, (START, STOP), 250),
-    "nan": (F.ACCEL_DROPOUT, (1300, 1340), 0),
-    "zeros": (F.ACCEL_DROPOUT, (1300, 1340), 5),       # dropout_run_s = 5 samples
-    # judged only while still: the 5 Hz low-pass of the encoder must settle first
-    "noise": (F.ACCEL_NOISE, (2050, 2450), 400),
-    "jump": (F.ENCODER_JUMP, (1500, 1520), 0),
-}
-
-
-def test_clean_randomised_struts_raise_no_fault(clean_runs):
-    t, enc, acc = _batch(clean_runs)
+def test_clean_randomised_struts_raise_no_fault(clean_runs, kit):
+    t, enc, acc = kit.batch(clean_runs)
     report = detect_faults(t, enc, acc, accelerometer=clean_runs[0][0].accelerometer,
                            encoder=clean_runs[0][0].encoder)
     assert report.bits.shape == enc.shape
@@ -75,45 +31,45 @@ def test_clean_randomised_struts_raise_no_fault(clean_runs):
     assert report.summary().count("none") == len(SensorFault)
 
 
-@pytest.mark.parametrize("kind", list(CASES))
-def test_injected_fault_is_found_on_its_strut_only(clean_runs, kind):
-    bit, (a, b), max_delay = CASES[kind]
-    t, enc, acc = _batch(clean_runs)
-    enc, acc = _inject(kind, enc, acc, np.random.default_rng(7))
+@pytest.mark.parametrize("kind", KINDS)
+def test_injected_fault_is_found_on_its_strut_only(clean_runs, kit, kind):
+    bit, (a, b), max_delay = kit.CASES[kind]
+    t, enc, acc = kit.batch(clean_runs)
+    enc, acc = kit.inject(kind, enc, acc, np.random.default_rng(7))
     bed = clean_runs[0][0]
     report = detect_faults(t, enc, acc, accelerometer=bed.accelerometer, encoder=bed.encoder)
-    others = np.delete(report.bits, FAULTY, axis=0)
+    others = np.delete(report.bits, kit.FAULTY, axis=0)
     assert not others.any(), "a fault on strut 2 was reported on another strut"
-    on = (report.bits[FAULTY] & int(bit)) != 0
+    on = (report.bits[kit.FAULTY] & int(bit)) != 0
     onset = int(np.argmax(on[a:])) + a
     assert on[a:].any() and onset - a <= max_delay, (kind, onset - a)
     if bit == F.ENCODER_JUMP:
         # Both edges of the glitch, and nothing between (those counts are consistent).
-        assert on[a] and on[b] and not on[a + 3: b].any(), report.intervals(bit, FAULTY)
+        assert on[a] and on[b] and not on[a + 3: b].any(), report.intervals(bit, kit.FAULTY)
     else:
         # From its onset the sensor stays flagged (latched tests hold their decision through
         # windows that cannot judge). A gain window straddling the fault's edge mixes good
         # and bad samples: it may call a sign flip a scale fault, or pass for a few samples.
-        faulty = report.bits[FAULTY, onset:b] != 0
+        faulty = report.bits[kit.FAULTY, onset:b] != 0
         assert faulty.mean() >= 0.85, (kind, report.summary())
         if bit in (F.ACCEL_SIGN_FLIP, F.ACCEL_SCALE):
-            assert on[a:b].mean() >= 0.5, report.intervals(bit, FAULTY)
+            assert on[a:b].mean() >= 0.5, report.intervals(bit, kit.FAULTY)
         else:
-            assert on[onset:b].all(), report.intervals(bit, FAULTY)
+            assert on[onset:b].all(), report.intervals(bit, kit.FAULTY)
         # Offline, each onset moves back over its evidence window: the whole fault is covered.
-        assert (report.offline_bits[FAULTY, a:b] != 0).all()
+        assert (report.offline_bits[kit.FAULTY, a:b] != 0).all()
     # Nothing before the fault, and it is cleared by the end of the record.
-    assert not (report.bits[FAULTY, : a] != 0).any()
-    assert not report.bits[FAULTY, -1]
+    assert not (report.bits[kit.FAULTY, : a] != 0).any()
+    assert not report.bits[kit.FAULTY, -1]
     assert f"{bit.name}: strut 2:" in report.summary()
 
 
-def test_streaming_decisions_equal_the_batch_causal_bits(clean_runs):
+def test_streaming_decisions_equal_the_batch_causal_bits(clean_runs, kit):
     # The streaming monitor applies the batch rules to the same trailing windows and
     # filter states, so its bits equal the causal batch bits sample for sample.
-    t, enc, acc = _batch(clean_runs)
-    enc, acc = _inject("sign", enc, acc, np.random.default_rng(0))
-    enc2, acc2 = _inject("nan", enc, acc, np.random.default_rng(0))
+    t, enc, acc = kit.batch(clean_runs)
+    enc, acc = kit.inject("sign", enc, acc, np.random.default_rng(0))
+    enc2, acc2 = kit.inject("nan", enc, acc, np.random.default_rng(0))
     n = 2200
     bed = clean_runs[0][0]
     report = detect_faults(t[:n], enc2[:, :n], acc2[:, :n], accelerometer=bed.accelerometer,
