@@ -21,11 +21,13 @@ of raising false alarms; with ``whiteness_limit`` set, a mean ``|ρ|`` above it
 also counts as a mismatch.
 
 While any channel is inconsistent the log of the accelerometer's
-variance factor rises at ``rise_per_s``; otherwise it relaxes at
-``relax_per_s``; the factor stays in ``[1, max_inflation]`` and ``mismatch``
-is raised while it is above 1. The NIS fed in must use the *nominal*
-measurement variance: a monitor judging innovations against its own
-inflated variance would talk itself out of the mismatch.
+variance factor rises at up to ``rise_per_s`` (the full rate once the
+windowed NIS is twice its bound, proportionally to ``log2(m/bound)`` below,
+at least 5 % of it); otherwise it relaxes at ``relax_per_s``; the factor
+stays in ``[1, max_inflation]`` and ``mismatch`` is raised while it is
+above 1. The NIS fed in must use the *nominal* measurement variance: a
+monitor judging innovations against its own inflated variance would talk
+itself out of the mismatch.
 
 During a mismatch the encoder (the trusted sensor) may be gated out for at
 most ``max_encoder_gated`` samples in a row: ``do_not_gate_encoder`` says
@@ -74,10 +76,10 @@ class MonitorSpec:
 
     window_s: float = 0.25
     probability: float = 0.9973
-    max_lag: int = 3
+    max_lag: int = 10
     max_inflation: float = 1e4
     rise_per_s: float = 200.0
-    relax_per_s: float = 5.0
+    relax_per_s: float = 10.0
     max_encoder_gated: int = 3
     whiteness_limit: float | None = None
 
@@ -200,14 +202,18 @@ def monitor_step(spec: MonitorSpec, state: MonitorState, nis_channels: ArrayLike
                        np.concatenate([u[..., None], state.history[..., :-1]], axis=-1),
                        state.history)
     new = replace(state, mean_u2=mean_u2, mean_lag=mean_lag, history=history)
-    bad = mean_u2 > nis_bound(new)
+    bound = nis_bound(new)
+    bad = mean_u2 > bound
     if spec.whiteness_limit is not None:
         rho = mean_lag / np.maximum(mean_u2[..., None], 1e-300)
         bad |= np.mean(np.abs(rho), axis=-1) > spec.whiteness_limit
-    inconsistent = np.any(bad, axis=-1)
+    # Rise at full rate once a channel is at twice its bound, proportionally below: a
+    # consistent filter's rare, marginal crossings then cost little de-weighting.
+    excess = np.max(np.log(np.maximum(mean_u2 / bound, 1e-300)), axis=-1) / math.log(2.0)
+    rate = np.where(np.any(bad, axis=-1), spec.rise_per_s * np.clip(excess, 0.05, 1.0),
+                    -spec.relax_per_s)
     dt = a * spec.window_s
-    log_f = np.clip(state.log_factor + np.where(inconsistent, spec.rise_per_s, -spec.relax_per_s) * dt,
-                    0.0, math.log(spec.max_inflation))
+    log_f = np.clip(state.log_factor + rate * dt, 0.0, math.log(spec.max_inflation))
     mismatch = log_f > 0.0
     wanted = (np.zeros(shape[:-1], dtype=bool) if encoder_gate_wanted is None
               else np.broadcast_to(np.asarray(encoder_gate_wanted, dtype=bool), shape[:-1]))
