@@ -2,7 +2,8 @@
 
 This package knows nothing of six struts or of kinematics. The sub-packages
 are :mod:`estimation.sensors`, :mod:`estimation.correction`,
-:mod:`estimation.filters` and :mod:`estimation.consistency`; their main
+:mod:`estimation.filters`, :mod:`estimation.consistency` and
+:mod:`estimation.faults`; their main
 names are re-exported here::
 
     from estimation import AccelerometerSpec, EncoderSpec, fuse_strut
@@ -10,16 +11,19 @@ names are re-exported here::
 """
 
 from estimation.consistency import (
+    MonitorSpec,
     NisGate,
     chi2_interval,
     chi2_upper,
     fraction_outside,
     innovation_whiteness,
+    monitor_step,
     nees,
     nis,
 )
 from estimation.correction import correct_acceleration, design_lowpass_fir, detect_rests, reconstruct_velocity
 from estimation.errors import ConfigError, DataError, EstimationError, HexapodError
+from estimation.faults import FaultMonitor, FaultReport, FaultSpec, SensorFault, detect_faults
 from estimation.filters import (
     FusedStrut,
     StateSpaceModel,
@@ -41,9 +45,14 @@ __all__ = [
     "DataError",
     "EncoderSpec",
     "EstimationError",
+    "FaultMonitor",
+    "FaultReport",
+    "FaultSpec",
     "FusedStrut",
     "HexapodError",
+    "MonitorSpec",
     "NisGate",
+    "SensorFault",
     "StateSpaceModel",
     "StrutFilter",
     "StrutModelSpec",
@@ -51,10 +60,12 @@ __all__ = [
     "chi2_upper",
     "correct_acceleration",
     "design_lowpass_fir",
+    "detect_faults",
     "detect_rests",
     "fraction_outside",
     "fuse_strut",
     "innovation_whiteness",
+    "monitor_step",
     "nees",
     "nis",
     "paper_model",
