@@ -40,7 +40,7 @@ All functions are pure and batched over leading strut axes ``(...)``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -148,12 +148,18 @@ def monitor_init(spec: MonitorSpec, dt: float, shape: tuple[int, ...] = ()) -> M
                         log_factor=np.zeros(shape), encoder_gated_run=np.zeros(shape, dtype=np.int64))
 
 
+def _autocorrelation(mean_lag: np.ndarray, mean_u2: np.ndarray) -> np.ndarray:
+    return np.minimum(np.maximum(mean_lag / np.maximum(mean_u2[..., None], 1e-300), -1.0), 1.0)
+
+
+def _bound(bounds: np.ndarray, rho: np.ndarray) -> np.ndarray:
+    nu_eff = bounds.size / (1.0 + 2.0 * np.sum(rho * rho, axis=-1))
+    return bounds[np.minimum(np.maximum(nu_eff.astype(np.int64), 1), bounds.size) - 1]
+
+
 def nis_bound(state: MonitorState) -> np.ndarray:
     """Bound ``(..., 2)`` of the windowed NIS, widened by the measured autocorrelation."""
-    rho = state.mean_lag / np.maximum(state.mean_u2[..., None], 1e-300)
-    nu_eff = state.bounds.size / (1.0 + 2.0 * np.sum(np.clip(rho, -1, 1) ** 2, axis=-1))
-    idx = np.clip(nu_eff.astype(np.int64), 1, state.bounds.size) - 1
-    return state.bounds[idx]
+    return _bound(state.bounds, _autocorrelation(state.mean_lag, state.mean_u2))
 
 
 def monitor_step(spec: MonitorSpec, state: MonitorState, nis_channels: ArrayLike,
@@ -190,34 +196,40 @@ def monitor_step(spec: MonitorSpec, state: MonitorState, nis_channels: ArrayLike
     if np.any(S[np.isfinite(nis_v)] <= 0):
         raise DataError("S_diag: a variance <= 0 on a measured channel; expected > 0")
     seen = np.isfinite(nis_v) & np.isfinite(y)
-    u = np.where(seen, y / np.sqrt(np.where(seen, S, 1.0)), 0.0)
     a = state.alpha
-    # Winsorised at the scalar χ² quantile of ``probability``: one outlier (the
-    # gate's business) moves the average by at most α·9, a wrong model keeps it up.
-    clipped = np.minimum(np.where(seen, nis_v, 0.0), state.bounds[0])
-    mean_u2 = np.where(seen, (1 - a) * state.mean_u2 + a * clipped, state.mean_u2)
-    mean_lag = np.where(seen[..., None], (1 - a) * state.mean_lag + a * u[..., None] * state.history,
-                        state.mean_lag)
-    history = np.where(seen[..., None],
-                       np.concatenate([u[..., None], state.history[..., :-1]], axis=-1),
-                       state.history)
-    new = replace(state, mean_u2=mean_u2, mean_lag=mean_lag, history=history)
-    bound = nis_bound(new)
+    if seen.all():
+        u = y / np.sqrt(S)
+        # Winsorised at the scalar χ² quantile of ``probability``: one outlier (the
+        # gate's business) moves the average by at most α·9, a wrong model keeps it up.
+        mean_u2 = (1 - a) * state.mean_u2 + a * np.minimum(nis_v, state.bounds[0])
+        mean_lag = (1 - a) * state.mean_lag + a * u[..., None] * state.history
+        history = np.concatenate([u[..., None], state.history[..., :-1]], axis=-1)
+    else:
+        u = np.where(seen, y / np.sqrt(np.where(seen, S, 1.0)), 0.0)
+        clipped = np.minimum(np.where(seen, nis_v, 0.0), state.bounds[0])
+        mean_u2 = np.where(seen, (1 - a) * state.mean_u2 + a * clipped, state.mean_u2)
+        s3 = seen[..., None]
+        mean_lag = np.where(s3, (1 - a) * state.mean_lag + a * u[..., None] * state.history,
+                            state.mean_lag)
+        history = np.where(s3, np.concatenate([u[..., None], state.history[..., :-1]], axis=-1),
+                           state.history)
+    rho = _autocorrelation(mean_lag, mean_u2)
+    bound = _bound(state.bounds, rho)
     bad = mean_u2 > bound
     if spec.whiteness_limit is not None:
-        rho = mean_lag / np.maximum(mean_u2[..., None], 1e-300)
         bad |= np.mean(np.abs(rho), axis=-1) > spec.whiteness_limit
     # Rise at full rate once a channel is at twice its bound, proportionally below: a
     # consistent filter's rare, marginal crossings then cost little de-weighting.
     excess = np.max(np.log(np.maximum(mean_u2 / bound, 1e-300)), axis=-1) / math.log(2.0)
-    rate = np.where(np.any(bad, axis=-1), spec.rise_per_s * np.clip(excess, 0.05, 1.0),
+    rate = np.where(np.any(bad, axis=-1), spec.rise_per_s * np.minimum(np.maximum(excess, 0.05), 1.0),
                     -spec.relax_per_s)
-    dt = a * spec.window_s
-    log_f = np.clip(state.log_factor + rate * dt, 0.0, math.log(spec.max_inflation))
+    log_f = np.minimum(np.maximum(state.log_factor + rate * (a * spec.window_s), 0.0),
+                       math.log(spec.max_inflation))
     mismatch = log_f > 0.0
     wanted = (np.zeros(shape[:-1], dtype=bool) if encoder_gate_wanted is None
               else np.broadcast_to(np.asarray(encoder_gate_wanted, dtype=bool), shape[:-1]))
     no_gate = mismatch & wanted & (state.encoder_gated_run >= spec.max_encoder_gated)
     run = np.where(wanted & ~no_gate, state.encoder_gated_run + 1, 0)
-    new = replace(new, log_factor=log_f, encoder_gated_run=run)
+    new = MonitorState(alpha=a, bounds=state.bounds, mean_u2=mean_u2, mean_lag=mean_lag,
+                       history=history, log_factor=log_f, encoder_gated_run=run)
     return new, mismatch, np.exp(log_f), no_gate
