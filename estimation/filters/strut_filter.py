@@ -259,9 +259,10 @@ def fuse_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
     monitor
         Model-consistency monitor (None: off). While it reports a mismatch,
         the accelerometer variance is multiplied by its factor ``f``, the
-        outputs move toward the motor-side (encoder) estimate by ``1 - 1/f``
-        of the model's correction, whose discarded part is added to the
-        position variance, and the samples are flagged ``model_mismatch``.
+        outputs move toward the encoder (position: its reading; velocity and
+        acceleration: the filter's motor side) by ``1 - 1/f`` of the model's
+        correction, whose discarded part is added to the position variance,
+        and the samples are flagged ``model_mismatch``.
         The output does so from ``monitor.window_s`` before the monitor's
         decision (the evidence it waited for); the filter's own
         de-weighting stays causal.
@@ -328,10 +329,14 @@ def fuse_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
         n_back = round(monitor.window_s / dt)
         keep = np.min(sliding_window_view(np.concatenate([keep, np.full(n_back, keep[-1])]),
                                           n_back + 1), axis=-1)
-    motor = x[:, :3]
-    out = motor + keep[:, None] * (out - motor)
+    # The anchor is the encoder reading itself (the filter's motor side where it is
+    # missing): when the encoder channel is what the model cannot explain, the
+    # filter's motor-side state is no better than the rest of it.
+    anchor = x[:, :3].copy()
+    anchor[:, 0] = np.where(np.isfinite(enc), enc, anchor[:, 0])
+    discarded = (1.0 - keep) * (out[:, 0] - anchor[:, 0])
+    out = anchor + keep[:, None] * (out - anchor)
     flags[keep < 1.0] |= FLAGS["model_mismatch"]
-    discarded = (1.0 - keep) * (x[:, 3] + x[:, 5])
     return FusedStrut(t=t, position=out[:, 0], velocity=out[:, 1], acceleration=out[:, 2],
                       position_std=np.sqrt(var[:, 0] + discarded**2),
                       velocity_std=np.sqrt(var[:, 1]),

@@ -129,3 +129,28 @@ def test_wrong_mode_is_never_worse_than_the_encoder_with_the_monitor(mode_runs):
             assert flagged.any(), (f_hz, scale, ratio)
     # Half the mode is the harmful case: always flagged.
     assert all(((fl & FLAGS["model_mismatch"]) != 0).any() for _, s, _, fl in mode_runs if s == 0.5)
+
+
+def test_gating_cascade_is_stopped():
+    # A motor model that cannot follow the move (jerk density 5000x too small): the gate
+    # rejects the encoder, the prediction drifts, the next reading is rejected too, and
+    # without the monitor the strut runs away. With it the encoder is taken back after
+    # max_encoder_gated rejections and the output leans on the encoder reading.
+    bed = StrutBedSpec(mode_frequency_hz=60.0, mode_damping=0.03)
+    run = simulate_strut_bed(bed, 1)
+    spec = StrutModelSpec(mode_frequency_hz=60.0, mode_damping=0.03, q_jerk=1e-2)
+    enc_err = _std_vs_laser(run.encoder, run.laser)
+    kw = {"spec": spec, "accelerometer": bed.accelerometer, "encoder": bed.encoder,
+          "temperature_c": run.temperature}
+    off = fuse_strut(run.t, run.encoder, run.accel, monitor=None, **kw)
+    on = fuse_strut(run.t, run.encoder, run.accel, **kw)
+    assert _std_vs_laser(off.position, run.laser) > 100 * enc_err
+    # 1 %: before the monitor's first decision the lagging filter may cost < 1 µm at rest.
+    assert _std_vs_laser(on.position, run.laser) <= 1.01 * enc_err
+    assert (on.flags & FLAGS["model_mismatch"]).any()
+    overridden = np.flatnonzero(on.flags & FLAGS["encoder_gate_overridden"])
+    assert overridden.size > 10
+    # From the first overrule to the last, never more than max_encoder_gated in a row.
+    gated = (on.flags & FLAGS["encoder_gated"])[overridden[0]:overridden[-1]] != 0
+    runs = np.diff(np.flatnonzero(np.concatenate([[True], ~gated, [True]]))) - 1
+    assert runs.max() <= MonitorSpec().max_encoder_gated
