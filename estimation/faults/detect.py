@@ -21,7 +21,9 @@ decision is causal and :class:`~estimation.faults.FaultMonitor` repeats it):
   in one step squared plus ``jump_counts`` counts.
 
 A window that cannot judge (start of the record, a dropout inside, no
-motion, not at rest) keeps the previous decision of that test.
+motion for the gain tests, motion for the noise test) keeps the previous
+decision of that test: a fault stays flagged until a window shows the
+sensor healthy again.
 
 The caller removes gravity and centripetal terms from the accelerometer; a
 constant bias may remain. Arrays may carry leading strut axes ``(..., N)``:
@@ -182,8 +184,8 @@ def detect_faults(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
         ``(..., N)`` encoder [m] and accelerometer [m/s², gravity and
         centripetal terms removed]; NaN marks a missing sample.
     accelerometer, encoder
-        Data sheets the thresholds come from; without ``encoder`` the count
-        allowances of the rest and jump tests are zero.
+        Data sheets the thresholds come from; without ``encoder`` the jump
+        test has no count allowance.
     spec
         Windows and factors (default :class:`FaultSpec`).
 

@@ -133,13 +133,16 @@ def fault_thresholds(spec: FaultSpec, accelerometer: AccelerometerSpec, dt: floa
                      encoder: EncoderSpec | None = None) -> FaultThresholds:
     """Turn ``spec`` and the data sheets into thresholds at the sample period ``dt`` [s].
 
-    * Noise floor: white density over the sensor bandwidth (capped at
-      Nyquist), the vibration rms and the ADC step (``LSB²/12``).
-    * Low-passed noise (sign/scale test): the same terms restricted to
-      ``band_hz`` (the vibration is first-order Gauss–Markov).
-    * Encoder counts: ``encoder.resolution_m``; without an encoder spec the
-      jump and rest tests use the smallest step of the data itself
-      (see :func:`estimation.faults.detect.detect_faults`).
+    * Noise floor (stuck test): white density over the sensor bandwidth
+      (capped at Nyquist), the vibration rms and the ADC step (``LSB²/12``).
+    * Noise density (noise test): the same terms per frequency, white through
+      the sensor's Butterworth response, vibration as a sampled first-order
+      Gauss–Markov (AR(1)) process, quantisation white.
+    * Low-passed noise (motion threshold of the sign/scale test): the same
+      terms restricted to ``band_hz``.
+    * Rail: the range less one ADC step. Jump: the accelerometer range times
+      ``dt²`` (times ``jump_acceleration_factor``) plus ``jump_counts`` counts
+      of ``encoder.resolution_m`` (no count allowance without an encoder spec).
     """
     if not (math.isfinite(dt) and dt > 0):
         raise ConfigError(f"dt: {dt!r}; expected a sample period > 0 s")
