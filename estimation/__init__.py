@@ -2,7 +2,8 @@
 
 This package knows nothing of six struts or of kinematics. The sub-packages
 are :mod:`estimation.sensors`, :mod:`estimation.correction`,
-:mod:`estimation.filters` and :mod:`estimation.consistency`; their main
+:mod:`estimation.filters`, :mod:`estimation.consistency` and
+:mod:`estimation.faults`; their main
 names are re-exported here::
 
     from estimation import AccelerometerSpec, EncoderSpec, fuse_strut
@@ -18,11 +19,13 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from estimation.consistency import (
+        MonitorSpec,
         NisGate,
         chi2_interval,
         chi2_upper,
         fraction_outside,
         innovation_whiteness,
+        monitor_step,
         nees,
         nis,
     )
@@ -38,6 +41,7 @@ if TYPE_CHECKING:
         EstimationError,
         HexapodError,
     )
+    from estimation.faults import FaultMonitor, FaultReport, FaultSpec, SensorFault, detect_faults
     from estimation.filters import (
         FusedStrut,
         StateSpaceModel,
@@ -57,10 +61,16 @@ if TYPE_CHECKING:
         simulate_accelerometer,
         simulate_encoder,
     )
-
 # Importing the package stays cheap (the command line's --help must not load the
 # whole numerical stack): each name is imported from its module on first use.
 _EXPORTS: dict[str, str] = {
+    "MonitorSpec": "estimation.consistency",
+    "monitor_step": "estimation.consistency",
+    "FaultMonitor": "estimation.faults",
+    "FaultReport": "estimation.faults",
+    "FaultSpec": "estimation.faults",
+    "SensorFault": "estimation.faults",
+    "detect_faults": "estimation.faults",
     "NisGate": "estimation.consistency",
     "chi2_interval": "estimation.consistency",
     "chi2_upper": "estimation.consistency",
@@ -99,9 +109,14 @@ __all__ = [
     "DataError",
     "EncoderSpec",
     "EstimationError",
+    "FaultMonitor",
+    "FaultReport",
+    "FaultSpec",
     "FusedStrut",
     "HexapodError",
+    "MonitorSpec",
     "NisGate",
+    "SensorFault",
     "StateSpaceModel",
     "StrutFilter",
     "StrutModelSpec",
@@ -109,11 +124,13 @@ __all__ = [
     "chi2_upper",
     "correct_acceleration",
     "design_lowpass_fir",
+    "detect_faults",
     "detect_rests",
     "fraction_outside",
     "fuse_strut",
     "innovation_whiteness",
     "lazy_attributes",
+    "monitor_step",
     "nees",
     "nis",
     "paper_model",
