@@ -165,7 +165,7 @@ def _extend_back(bits: np.ndarray, thr: FaultThresholds) -> np.ndarray:
              SensorFault.ACCEL_DROPOUT: thr.n_dropout}.get(kind, thr.n_window)
         onset = on & ~np.concatenate([np.zeros_like(on[..., :1]), on[..., :-1]], axis=-1)
         reach = np.zeros_like(on)
-        for lag in range(1, n):
+        for lag in range(1, min(n, N)):
             reach[..., : N - lag] |= onset[..., lag:]
         out |= np.where(reach, int(kind), 0)
     return out
@@ -214,7 +214,9 @@ def detect_faults(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
     d2 = second_difference(enc_h, dt)
     jump = np.abs(d2) > thr.jump_m / (dt * dt)
     sos = lowpass_sos(thr)
-    e_lp = signal.sosfilt(sos, d2, axis=-1)
+    # A jump is the encoder's fault, not evidence about the accelerometer: left
+    # out of the acceleration the sign and scale tests compare with.
+    e_lp = signal.sosfilt(sos, np.where(jump, 0.0, d2), axis=-1)
     # The encoder's Δ² is centred one sample back: delay the accelerometer to match.
     a_in = np.concatenate([acc_h[..., :1], acc_h[..., :-1]], axis=-1)
     a_lp, _ = signal.sosfilt(sos, a_in, axis=-1, zi=lowpass_zi(sos, a_in[..., 0]))

@@ -135,14 +135,15 @@ class FaultMonitor:
         else:
             d2 = np.zeros_like(enc_h)
         a_in = s.acc_prev if s.k >= 1 else acc_h
-        e_lp, zi_e = signal.sosfilt(self._sos, d2[..., None], axis=-1, zi=s.zi_encoder)
+        jump = np.abs(d2) > thr.jump_m / (thr.dt * thr.dt)
+        e_lp, zi_e = signal.sosfilt(self._sos, np.where(jump, 0.0, d2)[..., None], axis=-1,
+                                    zi=s.zi_encoder)
         a_lp, zi_a = signal.sosfilt(self._sos, a_in[..., None], axis=-1, zi=s.zi_accel)
         new = (acc_h, drop, a_lp[..., 0], e_lp[..., 0])
         windows = tuple(np.concatenate([w[..., 1:], x[..., None]], axis=-1)
                         for w, x in zip(s.windows, new, strict=True))
         dec = decide(thr, *windows)
         held = latch(dec[..., None, :], s.held)[..., 0, :]
-        jump = np.abs(d2) > thr.jump_m / (thr.dt * thr.dt)
         self._state = replace(s, k=s.k + 1, t_last=float(t), windows=windows, dead_run=dead_run,
                               enc_prev=np.stack([s.enc_prev[..., 1], enc_h], -1), acc_prev=acc_h,
                               zi_accel=zi_a, zi_encoder=zi_e, held=held.astype(np.int8))

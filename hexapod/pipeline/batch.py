@@ -23,7 +23,8 @@ from estimation.filters.smoother import rts_smooth_arrays
 from estimation.sensors.units import STANDARD_GRAVITY
 from hexapod.io.recording import Recording
 from hexapod.io.results import PoseFlag
-from hexapod.pipeline.results import EstimatedTrajectory
+from hexapod.pipeline.prepass import ACCEL_FAULTS, corrected_accelerations, sensor_faults
+from hexapod.pipeline.results import EstimatedTrajectory, strut_flags
 from kinematics import ik_jacobian, rt_to_xyzquat, se3_to_xyzquat, tcp_adjoint, xyzquat_to_rt
 from kinematics.covariance import linear_tcp_covariance
 
@@ -115,6 +116,16 @@ def run_recording(
                                              solver=estimator.solver, progress=progress))
     n = len(recording)
     estimator.set_dt(recording.dt)
+    faults = None
+    if estimator.settings.faults is not None:
+        corrected = corrected_accelerations(estimator.hexapod, recording, estimator.settings,
+                                            estimator.solver)
+        faults = sensor_faults(recording, corrected, estimator.settings)
+        # Batch: the offline bits (each fault from the start of the evidence
+        # that decided it), so no row that saw the fault goes unflagged.
+        fault_bits = np.ascontiguousarray(faults.offline_bits.T)
+        faulty = fault_bits != 0
+        accel_faulty = (fault_bits & ACCEL_FAULTS) != 0
     poses, platform = np.empty((n, 7)), np.empty((n, 7))
     covariances = np.empty((n, 6, 6))
     lengths, variances, nis = np.empty((3, n, 6))
@@ -133,6 +144,10 @@ def run_recording(
     for k in range(n):
         sample = estimator.sample(recording.t[k], recording.encoders[k], recording.accels[k],
                                   None if temps is None else temps[k])
+        if faults is not None and faulty[k].any():
+            sample = sample._replace(accel_ok=sample.accel_ok & ~accel_faulty[k],
+                                     flags=sample.flags | strut_flags(faulty[k],
+                                                                      PoseFlag.SENSOR_FAULT))
         est = estimator.step_sample(sample)
         state = estimator.state
         if smooth:
@@ -161,7 +176,7 @@ def run_recording(
     poses[no_pose] = np.nan
     covariances[no_pose] = np.nan
     causal = EstimatedTrajectory(recording.t, poses, covariances, platform, lengths, variances,
-                                 nis, flags)
+                                 nis, flags, faults=faults)
     if not smooth:
         return causal, None
     x_s, P_s = rts_smooth_arrays(x_prior, P_prior, x_post, P_post, np.stack(table),
@@ -191,7 +206,8 @@ def _smoothed_poses(estimator: PoseEstimator, recording: Recording, causal: Esti
     tcp_s[~ok] = np.nan
     flags_s = causal.flags | np.where(ok, 0, int(PoseFlag.NO_POSE))
     return EstimatedTrajectory(recording.t, tcp_s, covariances_s, platform_s, lengths_s,
-                               variances_s, causal.nis, flags_s, smoothed=True)
+                               variances_s, causal.nis, flags_s, smoothed=True,
+                               faults=causal.faults)
 
 
 __all__ = ["check_accel_units", "run_recording", "tcp_covariance"]

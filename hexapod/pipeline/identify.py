@@ -5,11 +5,8 @@ filter's model (structural mode, damping, noise densities, nut-offset
 process) to the strut's encoder and accelerometer. What six struts add is the
 coupling: each accelerometer also reads the gravity along its strut and the
 centripetal term of the platform's motion, which depend on the pose. They are
-removed before fitting with the pose and strut rates from the encoders alone
-(FK of the raw encoder lengths, rates by central differences), the estimate
-available before any model is known; their error (the structural deflection
-the encoder misses, ~10 µm of strut length) changes the gravity term by
-``g·δ/L ≈ 1e-4 m/s²``, below the accelerometer's noise.
+removed before fitting with the pose from the encoders alone
+(:func:`hexapod.pipeline.prepass.corrected_accelerations`).
 """
 
 from __future__ import annotations
@@ -25,10 +22,9 @@ import numpy as np
 from estimation.errors import ConfigError, DataError
 from hexapod.io.recording import Recording
 from hexapod.model import Hexapod
+from hexapod.pipeline.prepass import ACCEL_FAULTS, corrected_accelerations, sensor_faults
 from hexapod.pipeline.settings import EstimatorSettings
-from hexapod.pipeline.units import accelerations_si
 from kinematics.forward import ForwardSolver
-from kinematics.strut_motion import coupling_from_lengths
 
 if TYPE_CHECKING:
     from estimation.identification import StrutIdentification
@@ -69,25 +65,6 @@ class MachineIdentification:
                 "identification": {f"strut{i + 1}": s.to_dict() for i, s in enumerate(self.struts)}}
 
 
-def coupling_from_encoders(hexapod: Hexapod, recording: Recording, solver: ForwardSolver
-                           ) -> np.ndarray:
-    """``(N, 6)`` gravity and centripetal part of each axial reading [m/s²], from the encoders.
-
-    FK of the raw encoder lengths gives the pose; their central differences
-    the strut rates. Rows where FK fails take the nearest good row's value.
-    """
-    g = hexapod.geometry
-    fk = solver.solve_batch(recording.encoders, guess=g.home_pose)
-    if not fk.ok.any():
-        raise DataError(f"{recording.source}: forward kinematics of the encoder lengths fails "
-                        "on every row; expected lengths of this machine in m")
-    good = np.flatnonzero(fk.ok)
-    nearest = good[np.clip(np.searchsorted(good, np.arange(len(recording))), 0, good.size - 1)]
-    poses = fk.poses[nearest]
-    rates = np.gradient(recording.encoders, recording.t, axis=0)
-    return coupling_from_lengths(g.base_anchors, g.platform_anchors, poses, rates)
-
-
 def identify_machine(
     hexapod: Hexapod, recording: Recording, settings: EstimatorSettings | None = None, *,
     solver: ForwardSolver | None = None, progress: bool = False,
@@ -123,11 +100,11 @@ def identify_machine(
     settings = EstimatorSettings() if settings is None else settings
     if solver is None:
         solver = ForwardSolver.from_model(hexapod.model, home=hexapod.geometry.home_pose)
-    accel_range = np.array([s.range_m_s2 - 1.5 * s.lsb_m_s2 for s in settings.accelerometers])
-    acc, saturated = accelerations_si(settings, accel_range, recording.accels,
-                                      recording.temperatures)
-    corrected = acc - coupling_from_encoders(hexapod, recording, solver)
-    corrected = np.where(saturated, np.nan, corrected)
+    corrected = corrected_accelerations(hexapod, recording, settings, solver)
+    if settings.faults is not None:
+        # A faulty accelerometer's samples tell nothing of its strut.
+        bits = sensor_faults(recording, corrected, settings).offline_bits.T
+        corrected = np.where((bits & ACCEL_FAULTS) != 0, np.nan, corrected)
     struts = []
     legs = range(6)
     if progress:
@@ -167,5 +144,4 @@ def settings_with_model(
     return settings.with_filters(given.filters, given.model_source)
 
 
-__all__ = ["MachineIdentification", "coupling_from_encoders", "identify_machine",
-           "settings_with_model"]
+__all__ = ["MachineIdentification", "identify_machine", "settings_with_model"]

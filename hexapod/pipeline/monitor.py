@@ -1,30 +1,80 @@
-"""The six struts' model-consistency monitor, as the estimator runs it after each step.
+"""The six struts' model-consistency monitor, as the estimator runs it after its steps.
 
-Placeholder until the windowed-NIS monitor of :mod:`estimation.consistency`
-is wired in: it observes nothing and flags nothing.
+Each strut's innovations are watched by :func:`estimation.consistency.monitor.monitor_step`
+(windowed NIS against its χ² bound, widened for coloured innovations). While
+a strut's model is inconsistent with its data the monitor raises
+``MODEL_MISMATCH`` on it, de-weights its accelerometer (a factor ``f`` on
+``r_accel``, which grows while the mismatch lasts and relaxes after), moves
+its fused length toward its encoder (keeping ``1/f`` of the model's
+correction, :func:`~hexapod.pipeline.kernels.numpy_step.lean_on_encoder`), and
+stops the gate from rejecting its encoder more than a few samples in a row:
+a wrong model degrades toward the encoder and says so, it never runs away.
+
+The monitor judges every :data:`MONITOR_PERIOD_S` (one sample in ten at
+1 kHz): its window is 0.25 s, so 25 judgements per window keep its
+statistics, and its cost (~50 µs a call) stays a few µs per sample. The
+innovations' variances it is fed are the nominal ones (``r_accel`` not
+inflated): judged against its own inflation it would talk itself out of the
+mismatch.
 """
 
 from __future__ import annotations
 
-from hexapod.pipeline.results import PoseEstimate
+from dataclasses import replace
+
+import numpy as np
+
+from estimation.consistency.monitor import monitor_init, monitor_step
+from hexapod.io.results import PoseFlag
+from hexapod.pipeline.results import PoseEstimate, strut_flags
 from hexapod.pipeline.settings import EstimatorSettings
 from hexapod.pipeline.state import EstimatorState
 
+#: Time between two judgements of the monitor [s].
+MONITOR_PERIOD_S = 0.01
+
 
 class ModelMonitor:
-    """Watches each strut's innovations and de-weights its accelerometer when the model is wrong."""
+    """Watches each strut's innovations; de-weights its accelerometer when the model is wrong.
+
+    Parameters
+    ----------
+    settings
+        The estimator's settings (``settings.monitor`` tunes the monitor).
+    dt
+        Nominal sample period [s].
+    """
 
     def __init__(self, settings: EstimatorSettings, dt: float) -> None:
         self.settings = settings
-        self.dt = dt
+        self.every = max(1, round(MONITOR_PERIOD_S / dt))
+        self.period = self.every * dt
+        self.enabled = settings.monitor is not None and self.period < settings.monitor.window_s
 
     def reset(self, state: EstimatorState) -> None:
         """Start watching afresh (a new stream)."""
-        state.monitor = None
+        state.monitor = monitor_init(self.settings.monitor, self.period, (6,)) \
+            if self.enabled else None
+        state.r_accel_factor = np.ones(6)
+        state.mismatch = np.zeros(6, dtype=bool)
+        state.encoder_gate = np.ones(6, dtype=bool)
 
     def observe(self, state: EstimatorState, estimate: PoseEstimate) -> PoseEstimate:
-        """Update the monitor with the step just taken; return the estimate with its flags."""
+        """Judge the step just taken (every :attr:`every` samples); return the estimate flagged."""
+        if state.monitor is not None and state.k % self.every == 0 and state.model is not None:
+            y, S = state.innovations, state.innovation_variances
+            S_nominal = S.copy()
+            S_nominal[:, 1] -= (state.r_accel_factor - 1.0) * state.model.R[:, 1, 1]
+            nis = np.where(state.used, y * y / S_nominal, np.nan)
+            state.monitor, mismatch, factor, no_gate = monitor_step(
+                self.settings.monitor, state.monitor, nis, np.where(state.used, y, np.nan),
+                S_nominal, encoder_gate_wanted=state.rejections > 0)
+            state.mismatch, state.r_accel_factor = mismatch, factor
+            state.encoder_gate = ~no_gate
+        if state.mismatch.any():
+            return replace(estimate, flags=estimate.flags | strut_flags(state.mismatch,
+                                                                        PoseFlag.MODEL_MISMATCH))
         return estimate
 
 
-__all__ = ["ModelMonitor"]
+__all__ = ["MONITOR_PERIOD_S", "ModelMonitor"]

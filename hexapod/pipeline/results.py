@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from estimation.faults import FaultReport
 from hexapod.io.results import PoseFlag, describe_flags
 
 #: Flag bits of each strut, leg 1..6.
@@ -103,6 +104,9 @@ class EstimatedTrajectory:
         ``(N,)`` int64 :class:`PoseFlag` bits.
     smoothed
         True when lengths and poses come from the RTS smoother.
+    faults
+        The sensor faults found in the recording (``FaultReport``, struts on
+        its leading axis), or None when fault detection was off.
     """
 
     t: np.ndarray
@@ -114,6 +118,7 @@ class EstimatedTrajectory:
     nis: np.ndarray
     flags: np.ndarray
     smoothed: bool = False
+    faults: FaultReport | None = None
 
     def __len__(self) -> int:
         return int(self.t.shape[0])

@@ -24,9 +24,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from scipy import stats
 
+from estimation.consistency.monitor import MonitorSpec
 from estimation.errors import ConfigError
+from estimation.faults import FaultSpec
 from estimation.filters.models import StrutModelSpec
 from estimation.sensors.accelerometer import AccelerometerSpec
+from estimation.sensors.encoder import EncoderSpec
 
 if TYPE_CHECKING:
     from hexapod.config import Config
@@ -70,6 +73,9 @@ class EstimatorSettings:
         Six nominal :class:`AccelerometerSpec` (one for all six): the
         sensitivity and zero-g for unit conversion, the range for the
         saturation test, ``K_oT``/``K_ST`` for temperature compensation.
+    encoders
+        Six :class:`EncoderSpec` (one for all six): resolution and lead errors,
+        for the sensor-fault thresholds.
     accel_units
         Unit of the recording's ``acc`` columns: ``"m/s2"``, ``"V"`` or ``"g"``.
     coupling
@@ -106,10 +112,17 @@ class EstimatorSettings:
     model_source
         Where the strut models come from: ``"conservative"`` (nobody
         identified them) or the identification's source.
+    monitor
+        The model-consistency monitor's tuning (``[estimator.monitor]``), or
+        None: no monitor.
+    faults
+        The sensor-fault detectors' windows and factors (``[estimator.faults]``),
+        or None: no fault detection in :meth:`~hexapod.pipeline.PoseEstimator.run`.
     """
 
     filters: tuple[StrutModelSpec, ...] = _shipped("filters")
     accelerometers: tuple[AccelerometerSpec, ...] = _shipped("accelerometers")
+    encoders: tuple[EncoderSpec, ...] = _shipped("encoders")
     accel_units: str = _shipped("accel_units")
     coupling: bool = _shipped("coupling")
     gate_probability: float | None = _shipped("gate_probability")
@@ -121,12 +134,15 @@ class EstimatorSettings:
     dt_tolerance: float = _shipped("dt_tolerance")
     max_gap_factor: float = _shipped("max_gap_factor")
     model_source: str = _shipped("model_source")
+    monitor: MonitorSpec | None = _shipped("monitor")  # noqa: RUF009 (a default_factory field)
+    faults: FaultSpec | None = _shipped("faults")  # noqa: RUF009 (a default_factory field)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "filters", _six(self.filters, StrutModelSpec, "filters"))
         object.__setattr__(
             self, "accelerometers", _six(self.accelerometers, AccelerometerSpec, "accelerometers")
         )
+        object.__setattr__(self, "encoders", _six(self.encoders, EncoderSpec, "encoders"))
         if self.accel_units not in ACCEL_UNITS:
             raise ConfigError(
                 f"EstimatorSettings.accel_units: {self.accel_units!r}; expected one of {ACCEL_UNITS}"
@@ -164,6 +180,11 @@ class EstimatorSettings:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and low <= value < high):
                 raise ConfigError(
                     f"EstimatorSettings.{name}: {value!r}; expected a number in [{low}, {high})")
+        if self.monitor is not None and not isinstance(self.monitor, MonitorSpec):
+            raise ConfigError(f"EstimatorSettings.monitor: {self.monitor!r}; expected a "
+                              "MonitorSpec or None")
+        if self.faults is not None and not isinstance(self.faults, FaultSpec):
+            raise ConfigError(f"EstimatorSettings.faults: {self.faults!r}; expected a FaultSpec or None")
         if not isinstance(self.model_source, str) or not self.model_source:
             raise ConfigError(
                 f"EstimatorSettings.model_source: {self.model_source!r}; expected a non-empty string")
@@ -210,6 +231,10 @@ class EstimatorSettings:
             table["gate_probability"] = False
         table.update({name: getattr(first, name) for name in sorted(_SPEC_KEYS)})
         table["initial_std"] = dict(self.initial_std)
+        for name in ("monitor", "faults"):
+            spec = getattr(self, name)
+            table[name] = {"enabled": False} if spec is None else {
+                f.name: getattr(spec, f.name) for f in fields(spec) if getattr(spec, f.name) is not None}
         for i, spec in enumerate(self.filters[1:], start=2):
             diff = {k: getattr(spec, k) for k in sorted(_SPEC_KEYS) if getattr(spec, k) != getattr(first, k)}
             if diff:
@@ -223,6 +248,23 @@ _MACHINE_KEYS: tuple[str, ...] = ("accel_units", "coupling", "gate_probability",
                                   "max_gap_factor", "model_source")
 
 
+def _optional_spec(kind: type, table: Mapping[str, Any], where: str) -> Any:
+    """``kind(**table)``, or None for ``enabled = false``; errors name ``where.key``."""
+    if not isinstance(table, Mapping):
+        raise ConfigError(f"{where}: {table!r}; expected a table")
+    values = dict(table)
+    if values.pop("enabled", True) is False:
+        return None
+    unknown = sorted(set(values) - {f.name for f in fields(kind)})
+    if unknown:
+        raise ConfigError(f"{where}.{unknown[0]}: unknown key; expected some of "
+                          f"{sorted(f.name for f in fields(kind))} or enabled")
+    try:
+        return kind(**values)
+    except (ConfigError, TypeError, ValueError) as exc:
+        raise ConfigError(f"{where}: {exc}") from exc
+
+
 def settings_values(config: Config) -> dict[str, Any]:
     """The :class:`EstimatorSettings` fields a model file's ``[estimator]`` table sets.
 
@@ -232,7 +274,7 @@ def settings_values(config: Config) -> dict[str, Any]:
     """
     table: Mapping[str, Any] = config.estimator
     strut_tables = {f"strut{i}" for i in range(1, _N + 1)}
-    allowed = set(_MACHINE_KEYS) | _SPEC_KEYS | strut_tables | {"initial_std"}
+    allowed = set(_MACHINE_KEYS) | _SPEC_KEYS | strut_tables | {"initial_std", "monitor", "faults"}
     unknown = sorted(set(table) - allowed)
     if unknown:
         extra = "; strut tables are strut1 ... strut6" if unknown[0].startswith("strut") else ""
@@ -271,7 +313,10 @@ def settings_values(config: Config) -> dict[str, Any]:
         except (ConfigError, TypeError, ValueError) as exc:
             raise ConfigError(f"{where}: {exc}") from exc
     values["filters"] = tuple(filters)
+    for name, kind in (("monitor", MonitorSpec), ("faults", FaultSpec)):
+        values[name] = _optional_spec(kind, table.get(name, {}), f"estimator.{name}")
     values["accelerometers"] = tuple(config.accelerometers)
+    values["encoders"] = tuple(config.encoders)
     try:
         EstimatorSettings(**values)
     except ConfigError as exc:

@@ -49,6 +49,11 @@ class EstimatorState:
         ``(6,)`` the consistency monitor's de-weighting of each accelerometer (1: none).
     mismatch
         ``(6,)`` True while the monitor finds a strut's model inconsistent with its data.
+    encoder_gate
+        ``(6,)`` False where the encoder must not be gated out (a mismatch let
+        the gate reject it several times in a row: the encoder is trusted).
+    used
+        ``(6, 2)`` channels the last update used.
     innovations, innovation_variances
         ``(6, 2)`` the last update's innovations (encoder [m], accelerometer
         [m/s²]) and their predicted variances, before any gate.
@@ -74,6 +79,8 @@ class EstimatorState:
     model: BankModel | None = None
     r_accel_factor: np.ndarray = field(init=False)
     mismatch: np.ndarray = field(init=False)
+    encoder_gate: np.ndarray = field(init=False)
+    used: np.ndarray = field(init=False)
     innovations: np.ndarray = field(init=False)
     innovation_variances: np.ndarray = field(init=False)
     monitor: object | None = None
@@ -93,6 +100,8 @@ class EstimatorState:
         self.c0 = np.zeros(6)
         self.r_accel_factor = np.ones(6)
         self.mismatch = np.zeros(6, dtype=bool)
+        self.encoder_gate = np.ones(6, dtype=bool)
+        self.used = np.ones((6, 2), dtype=bool)
         self.innovations = np.zeros((6, 2))
         self.innovation_variances = np.ones((6, 2))
 

@@ -3,7 +3,7 @@
 :func:`compiled_step` has the signature of
 :func:`~hexapod.pipeline.kernels.numpy_step.numpy_step` and the same numbers
 (a test holds them equal). It takes only the common case: a started filter,
-every accelerometer usable, and — decided inside the compiled function —
+every accelerometer usable, no model mismatch, and — decided inside the compiled function —
 every channel within its gate, the lengths in the stroke and FK converged.
 Otherwise it returns None *without touching the state*, and the numpy step
 takes the sample. The state goes into the function's input buffer and comes
@@ -135,7 +135,7 @@ def compiled_step(kernel: CompiledStep, context: StepContext, state: EstimatorSt
 
     Returns None, with ``state`` untouched, where the numpy step must decide.
     """
-    if state.k == 0 or sample.restart or not sample.accel_ok.all():
+    if state.k == 0 or sample.restart or not sample.accel_ok.all() or state.mismatch.any():
         return None
     model = context.model(sample.t - state.t)
     kernel.load(context, state, model)
@@ -153,6 +153,7 @@ def compiled_step(kernel: CompiledStep, context: StepContext, state: EstimatorSt
     state.innovations, state.innovation_variances = (a.copy() for a in kernel.innovations)
     state.rejections[:] = 0
     state.restarted[:] = False
+    state.used[:] = True
     state.t = sample.t
     state.k += 1
     flags = sample.flags

@@ -127,25 +127,44 @@ def numpy_step(context: StepContext, state: EstimatorState, sample: Sample
     result = bank_update(model, state.x, state.P, z, accel_ok=sample.accel_ok, gate=context.gate,
                          rejections=state.rejections, max_rejections=context.settings.max_rejections,
                          P0=context.P_restart, r_accel_factor=state.r_accel_factor,
-                         encoder_gate=~state.mismatch)
+                         encoder_gate=state.encoder_gate)
     state.x, state.P, state.rejections = result.x, result.P, result.rejections
     state.innovations, state.innovation_variances = result.y, result.S_diag
     state.restarted = np.full(6, True) if restart else result.resync
+    state.used = result.use
     flags = sample.flags | update_flags(result, sample.saturated)
     if restart:
         flags |= PoseFlag.RESTART
     state.t = sample.t
     state.k += 1
-    return state, finish(context, state, result.nis, result.use.sum(axis=1), flags)
+    return state, finish(context, state, result.nis, result.use.sum(axis=1), flags,
+                         sample.encoders)
+
+
+def lean_on_encoder(L: np.ndarray, var: np.ndarray, encoders: np.ndarray, factor: np.ndarray,
+                    mismatch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Fused lengths moved toward the encoders where the model is found wrong.
+
+    A strut in mismatch keeps ``1/f`` of its model's correction to the
+    encoder (``f``: the monitor's de-weighting of its accelerometer), and the
+    part given up joins its variance: the estimate degrades toward the
+    encoder, smoothly, and says how much less it knows.
+    """
+    keep = np.where(mismatch, 1.0 / factor, 1.0)
+    correction = L - encoders
+    dropped = correction * (1.0 - keep)
+    return encoders + keep * correction, var + dropped * dropped
 
 
 def finish(context: StepContext, state: EstimatorState, nis: np.ndarray, dof: np.ndarray,
-           flags: int) -> PoseEstimate:
+           flags: int, encoders: np.ndarray) -> PoseEstimate:
     """Solve FK of the fused lengths, propagate the covariance, build the estimate."""
     model = state.model
     assert model is not None
     L = bank_lengths(model, state.x)
     var = bank_length_variances(model, state.P)
+    if state.mismatch.any():
+        L, var = lean_on_encoder(L, var, encoders, state.r_accel_factor, state.mismatch)
     outside = (L < context.length_min) | (L > context.length_max)
     covariance = _INFINITE
     if outside.any():
@@ -171,4 +190,4 @@ def finish(context: StepContext, state: EstimatorState, nis: np.ndarray, dof: np
                         flags=int(flags))
 
 
-__all__ = ["finish", "numpy_step", "start", "update_flags"]
+__all__ = ["finish", "lean_on_encoder", "numpy_step", "start", "update_flags"]
