@@ -231,7 +231,7 @@ def calibrate(
             guess[:, 6] = 1.0
         else:
             guess = nominal.platform_poses(ref)
-    r0, J0, Linv, platform0 = _whitened(nominal, ref, enc, noise, residual, guess)
+    _, J0, Linv, platform0 = _whitened(nominal, ref, enc, noise, residual, guess)
     state = {"guess": platform0 if platform0 is not None else guess}
 
     def params_of(z: np.ndarray) -> KinematicParameters:
@@ -323,8 +323,9 @@ def choose_poses(params: KinematicParameters, candidates: np.ndarray, n_poses: i
     return select_poses(J, n_poses, exchange_passes=exchange_passes)
 
 
-def pose_set_identifiability(params: KinematicParameters, platform_poses: np.ndarray, noise: ReferenceNoise,
-                             *, positions_only: bool, scales: ParameterScales | None = None) -> Identifiability:
+def pose_set_identifiability(params: KinematicParameters, platform_poses: np.ndarray,
+                             noise: ReferenceNoise, *, positions_only: bool,
+                             scales: ParameterScales | None = None) -> Identifiability:
     """Identifiability report of a planned set of platform poses ``(N, 7)``, before any measurement."""
     J, free = _scaled_design(params, platform_poses, noise, positions_only, scales)
     names = tuple(np.array(PARAMETER_NAMES)[free])

@@ -198,7 +198,8 @@ def ik_residual(params: KinematicParameters, tcp_poses: np.ndarray, encoders: np
     R_pt, t_pt = xyzquat_to_rt(params.T_platform_tcp)
     R_bp, _ = xyzquat_to_rt(platform)
     u = strut_directions(params.base_anchors, params.platform_anchors, platform)
-    r = strut_lengths(params.base_anchors, params.platform_anchors, platform) - encoders - params.length_offsets
+    predicted = strut_lengths(params.base_anchors, params.platform_anchors, platform)
+    r = predicted - encoders - params.length_offsets
     v = np.einsum("nkj,nik->nij", R_bp, u)          # R_bp^T u_i, platform frame
     v_tcp = np.einsum("nkj,nik->nij", R_bt, u)      # R_bt^T u_i, TCP frame
     w = (params.platform_anchors - t_pt) @ R_pt     # R_pt^T (b_i - t), TCP frame
@@ -217,7 +218,7 @@ def ik_residual(params: KinematicParameters, tcp_poses: np.ndarray, encoders: np
 
 def fk_jacobians(params: KinematicParameters, platform_poses: np.ndarray, *, positions_only: bool
                  ) -> tuple[np.ndarray, np.ndarray]:
-    """Jacobians of the FK residual at platform poses ``(N, 7)``: ``J_r_g`` (N, k, 48), ``J_r_lengths`` (N, k, 6).
+    """FK-residual Jacobians at platform poses ``(N, 7)``: ``J_r_g`` (N, k, 48), ``J_r_lengths`` (N, k, 6).
 
     Rows are the TCP position (base frame) and, unless ``positions_only``, the
     local TCP rotation (k = 3 or 6); the lengths are those the encoders read plus ``dL``.
