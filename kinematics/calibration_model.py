@@ -151,6 +151,42 @@ class KinematicParameters:
         return ForwardSolver(anchors, home=home, compile=False)
 
 
+def _gauge_constraints(nominal: KinematicParameters) -> np.ndarray:
+    b = nominal.platform_anchors - nominal.platform_anchors.mean(axis=0)
+    C = np.zeros((6, N_PARAMETERS))
+    for i in range(6):
+        cols = slice(_B.start + 3 * i, _B.start + 3 * i + 3)
+        C[:3, cols] = np.eye(3)
+        C[3:, cols] = _skew(b[i])
+    return C
+
+
+def _skew(w: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def gauge_aligned(nominal: KinematicParameters, g: np.ndarray) -> np.ndarray:
+    """The correction ``g`` (48,) moved along the gauge so that it meets the gauge constraints.
+
+    Any machine's description can be re-expressed in the platform frame of
+    the gauge by a rigid change ``(v, w)`` of its platform frame (first order:
+    ``db_i -= v + w x b_i``, ``dt -= v + w x t``, ``dtheta -= R_pt^T w``); this
+    is how a true machine is compared with a calibrated one.
+    """
+    R_pt, t = xyzquat_to_rt(nominal.T_platform_tcp)
+    G = np.zeros((N_PARAMETERS, 6))
+    for i, b in enumerate(nominal.platform_anchors):
+        rows = slice(_B.start + 3 * i, _B.start + 3 * i + 3)
+        G[rows, :3] = np.eye(3)
+        G[rows, 3:] = -_skew(b)
+    G[42:45, :3] = np.eye(3)
+    G[42:45, 3:] = -_skew(t)
+    G[45:48, 3:] = R_pt.T
+    C = _gauge_constraints(nominal)
+    g = np.asarray(g, dtype=float)
+    return g - G @ np.linalg.solve(C @ G, C @ g)
+
+
 def gauge_basis(nominal: KinematicParameters, free: np.ndarray) -> np.ndarray:
     """Basis ``(n_free, n_free - 6)`` of the free corrections that respect the platform-frame gauge.
 
@@ -160,12 +196,7 @@ def gauge_basis(nominal: KinematicParameters, free: np.ndarray) -> np.ndarray:
     docstring), so units are never mixed within a column.
     """
     free = np.asarray(free, dtype=bool)
-    b = nominal.platform_anchors - nominal.platform_anchors.mean(axis=0)
-    C = np.zeros((6, 18))
-    for i in range(6):
-        C[:3, 3 * i:3 * i + 3] = np.eye(3)
-        C[3:, 3 * i:3 * i + 3] = np.array([[0, -b[i, 2], b[i, 1]], [b[i, 2], 0, -b[i, 0]],
-                                           [-b[i, 1], b[i, 0], 0]])
+    C = _gauge_constraints(nominal)[:, _B]
     if not free[_B].all():
         raise KinematicsError("free: the platform anchors must all be free (the gauge is fixed on them)")
     index = np.flatnonzero(free)
@@ -295,6 +326,7 @@ __all__ = [
     "fk_jacobians",
     "fk_residual",
     "forward_poses",
+    "gauge_aligned",
     "gauge_basis",
     "ik_residual",
     "whitening",

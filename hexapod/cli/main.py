@@ -24,6 +24,7 @@ COMMANDS: tuple[str, ...] = (
     "hexapod.cli.view_command",
     "hexapod.cli.strut_command",
     "hexapod.cli.budget_command",
+    "hexapod.cli.calibrate_command",
 )
 
 

@@ -36,12 +36,14 @@ import numpy as np
 from estimation.sensors.accelerometer import AccelerometerSpec, simulate_accelerometer
 from estimation.sensors.encoder import EncoderSpec, simulate_encoder
 from hexapod.errors import ConfigError, KinematicsError
+from hexapod.geometry import HexapodGeometry
 from hexapod.io.recording import Recording
 from hexapod.model import Hexapod
 from hexapod.twin.strut_bed import StrutBedSpec, drive_strut
 from hexapod.twin.toolpath import MotionLimits, Trajectory, make_toolpath, tcp_to_platform
 from kinematics import rt_to_xyzquat, xyzquat_to_rt
 from kinematics.forward import ForwardSolver
+from kinematics.model_anchors import ModelAnchors
 from kinematics.strut_motion import (
     anchor_motion,
     coupling_from_lengths,
@@ -149,6 +151,8 @@ def simulate_hexapod(
     *,
     seed: int = 0,
     solver: ForwardSolver | None = None,
+    true_geometry: HexapodGeometry | None = None,
+    length_offsets_m: np.ndarray | None = None,
 ) -> TwinRun:
     """Simulate the machine following a TCP toolpath; the same seed gives the same run.
 
@@ -165,7 +169,15 @@ def simulate_hexapod(
     seed
         Seed of the sensor noise.
     solver
-        Forward-kinematics solver to reuse (building one compiles code).
+        Forward-kinematics solver to reuse (building one compiles code); it
+        must be built on the true anchors.
+    true_geometry
+        The real machine when it differs from ``hexapod.geometry`` (anchors,
+        TCP offset): the controller commands lengths by the nominal IK, the
+        struts, sensors and reference pose live on the true machine.
+    length_offsets_m
+        ``(6,)`` anchor length minus encoder reading [m]: the encoders read
+        the true lengths less these (after homing), default zero.
 
     Raises
     ------
@@ -174,7 +186,9 @@ def simulate_hexapod(
     """
     spec = HexapodTwinSpec() if spec is None else spec
     geometry = hexapod.geometry
-    a, b = geometry.base_anchors, geometry.platform_anchors
+    true = geometry if true_geometry is None else true_geometry
+    offsets = np.zeros(6) if length_offsets_m is None else np.asarray(length_offsets_m, dtype=float)
+    a, b = true.base_anchors, true.platform_anchors
     os_, dt = spec.oversample, 1.0 / (spec.sample_rate_hz * spec.oversample)
     if isinstance(toolpath, str):
         tcp = make_toolpath(toolpath, geometry.T_base_home * geometry.T_platform_tcp,
@@ -191,7 +205,7 @@ def simulate_hexapod(
     commanded = tcp_to_platform(tcp, geometry.T_platform_tcp)
     P_dot, P_ddot = anchor_motion(b, commanded.poses, commanded.velocity, commanded.omega,
                                   commanded.acceleration, commanded.alpha)
-    L_cmd, _, _, _ = strut_rates(a, b, commanded.poses, P_dot)
+    L_cmd, _, _, _ = strut_rates(geometry.base_anchors, geometry.platform_anchors, commanded.poses, P_dot)
     L_home = geometry.home_lengths
     rng = np.random.default_rng(seed)
     temperature = np.empty((6, t.size))
@@ -209,9 +223,11 @@ def simulate_hexapod(
         # the first sample (the machine is calibrated at rest there). Without
         # it a static offset (half the backlash, the lead error at that
         # point) would be an error no sensor of the strut can see.
-        encoders[:, i] = reading + (lengths[0, i] - reading[0])
-    solver = ForwardSolver.from_model(hexapod.model, home=geometry.home_pose) \
-        if solver is None else solver
+        encoders[:, i] = reading + (lengths[0, i] - reading[0]) - offsets[i]
+    if solver is None:
+        solver = ForwardSolver.from_model(hexapod.model, home=geometry.home_pose) if true_geometry is None \
+            else ForwardSolver(ModelAnchors.from_arrays(a, b, true.length_min, true.length_max),
+                               home=geometry.home_pose)
     fk = solver.solve_batch(lengths, guess=commanded.poses)
     if not fk.ok.all():
         row = int(np.flatnonzero(~fk.ok)[0])
@@ -232,7 +248,7 @@ def simulate_hexapod(
         accels[:, i] = reading[::os_][:n]
     pick = slice(0, n * os_, os_)
     R_p, p_p = xyzquat_to_rt(platform[pick])
-    T_pc = geometry.T_platform_tcp
+    T_pc = true.T_platform_tcp
     tcp_true = rt_to_xyzquat(R_p @ T_pc.rotation, p_p + R_p @ T_pc.translation)
     recording = Recording(
         t=t[pick], encoders=encoders, accels=accels, temperatures=temperature[:, pick].T,
