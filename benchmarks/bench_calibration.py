@@ -99,9 +99,8 @@ def main() -> None:
                            ("tracker, positions only", LaserTracker())):
         po = tracker.positions_only
         start = time.perf_counter()
-        selection = choose_poses(nominal, candidates, N_POSES,
-                                 ReferenceNoise(ENCODER_STD_M, tracker.std_m, tracker.orientation_std_rad or 0),
-                                 positions_only=po)
+        planned = ReferenceNoise(ENCODER_STD_M, tracker.std_m, tracker.orientation_std_rad or 0.0)
+        selection = choose_poses(nominal, candidates, N_POSES, planned, positions_only=po)
         select_s = time.perf_counter() - start
         poses = candidates[selection.indices]
         rows, results = [], []
@@ -122,16 +121,18 @@ def main() -> None:
         md += [f"## {label}", "",
                f"Pose selection O1 = {selection.observability:.3g} ({select_s:.1f} s).", "",
                "| figure | median | worst of seeds |", "|---|---:|---:|"]
-        for k in ("held_out_before_um", "held_out_after_um", "instrument_rms_um", "after_over_instrument",
-                  "anchor_error_rms_um", "anchor_std_rms_um", "offset_error_rms_um", "tcp_offset_error_rms_um",
+        for k in ("held_out_before_um", "held_out_after_um", "instrument_rms_um",
+                  "after_over_instrument", "anchor_error_rms_um", "anchor_std_rms_um",
+                  "offset_error_rms_um", "tcp_offset_error_rms_um",
                   "true_anchor_error_rms_um", "z_rms", "chi2_per_dof", "weak", "seconds"):
             md.append(f"| {k} | {median[k]:.3g} | {worst[k]:.3g} |")
         md += ["", f"Budget at home, position share of the geometry sources: "
                f"{100 * figures[label]['geometry_share_before']:.1f} % before, "
-               f"{100 * figures[label]['geometry_share_after']:.1f} % after (seed 0's covariance).", "",
+               f"{100 * figures[label]['geometry_share_after']:.1f} % after (seed 0's covariance).",
+               "",
                "| source | before [um] | before [%] | after [um] | after [%] |", "|---|---:|---:|---:|---:|"]
-        md += [f"| {r['source']} | {r['before_um']:.2f} | {r['before_share_pct']:.1f} | {r['after_um']:.2f} | "
-               f"{r['after_share_pct']:.1f} |" for r in comparison.rows()]
+        md += [f"| {r['source']} | {r['before_um']:.2f} | {r['before_share_pct']:.1f} | "
+               f"{r['after_um']:.2f} | {r['after_share_pct']:.1f} |" for r in comparison.rows()]
         md += ["", "Weakly determined combinations (seed 0): "
                + ("; ".join(figures[label]["weak_combinations_seed0"]) or "none"), ""]
     # Monte Carlo over the instrument and the number of poses (positions only, 3 machines each).

@@ -91,6 +91,7 @@ def calibration_to_dict(result: CalibrationResult, instrument: InstrumentNoise, 
         "orientation_rms_rad": 0.0 if result.positions_only else result.orientation_rms_rad,
         "chi2_per_dof": result.chi2_per_dof,
         "observability_o1": result.report.observability,
+        "n_identifiable": result.report.n_parameters,
         "gauge": "base frame = instrument frame; platform frame = centroid and mean orientation of "
                  "the nominal platform anchors",
         "length_offsets_m": result.parameters.length_offsets.tolist(),

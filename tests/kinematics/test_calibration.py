@@ -37,7 +37,8 @@ def _measure(true: KinematicParameters, poses: np.ndarray, rng: np.random.Genera
     ref = tcp[:, :3] + rng.normal(0, POS_STD, (len(poses), 3))
     if positions_only:
         return encoders, ref
-    q = (Rotation.from_quat(tcp[:, 3:]) * Rotation.from_rotvec(rng.normal(0, ROT_STD, (len(poses), 3)))).as_quat()
+    turn = Rotation.from_rotvec(rng.normal(0, ROT_STD, (len(poses), 3)))
+    q = (Rotation.from_quat(tcp[:, 3:]) * turn).as_quat()
     return encoders, np.concatenate([ref, q], axis=1)
 
 
@@ -116,7 +117,7 @@ def test_pure_translations_leave_orientation_combinations_unidentified():
     named = {name for c in report.unidentified for name in c.names}
     assert any(n.startswith("base") for n in named) and any(n.startswith("platform") for n in named)
     encoders, ref = _measure(_true_machine(rng), poses, rng, False)
-    with pytest.raises(DataError, match="unidentified: .*(base|platform)"):
+    with pytest.raises(DataError, match=r"unidentified: .*(base|platform)"):
         calibrate(NOMINAL, encoders, ref, ReferenceNoise(ENC_STD, POS_STD, ROT_STD))
 
 
