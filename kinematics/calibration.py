@@ -166,6 +166,7 @@ def calibrate(
     residual: str | None = None,
     scales: ParameterScales | None = None,
     guess: np.ndarray | None = None,
+    prior: bool = False,
     max_nfev: int = 100,
 ) -> CalibrationResult:
     """Identify the kinematic parameters from ``N`` reference measurements.
@@ -189,6 +190,11 @@ def calibrate(
         Platform poses to start the FK residual's Newton solves from; default
         the nominal platform pose of each reference pose, or, from positions
         only, the reference position less the TCP offset with an untilted platform.
+    prior : bool
+        Add the scales as a zero-mean Gaussian prior on the corrections (a MAP
+        estimate): combinations the poses barely see stay near nominal instead
+        of wandering by ``scale / sigma``; well-seen ones are unaffected. The
+        covariance then includes the prior. Off by default: data only.
     max_nfev : int
         Cap on residual evaluations.
 
@@ -259,21 +265,27 @@ def calibrate(
             f"unidentified: {listed}; add poses that "
             "move and tilt the platform across the workspace"
         )
-    cache: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+    n_z = N.shape[1]
 
-    def fun(z: np.ndarray) -> np.ndarray:
-        cache["last"] = evaluate(z)
-        return cache["last"][0]
+    def cached(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        # least_squares asks for the residual and the Jacobian at the same point: one FK for both
+        key = z.tobytes()
+        if key not in cache:
+            cache.clear()
+            rw, Jw = evaluate(z)
+            Jz = (Jw * S) @ N
+            if prior:  # the scales are the prior std: ||S^-1 g|| = ||z|| as N has orthonormal columns
+                rw, Jz = np.concatenate([rw, z]), np.concatenate([Jz, np.eye(n_z)])
+            cache[key] = (rw, Jz)
+        return cache[key]
 
-    def jac(z: np.ndarray) -> np.ndarray:
-        return evaluate(z)[1] * S @ N
-
-    solution = least_squares(fun, np.zeros(N.shape[1]), jac=jac, method="lm", max_nfev=max_nfev,
-                             xtol=1e-12, ftol=1e-12)
+    solution = least_squares(lambda z: cached(z)[0], np.zeros(n_z), jac=lambda z: cached(z)[1],
+                             method="lm", max_nfev=max_nfev, xtol=1e-12, ftol=1e-12)
     params = params_of(solution.x)
     rw, Jw = evaluate(solution.x)
     Jz = (Jw * S) @ N
-    cov_z = np.linalg.inv(Jz.T @ Jz)
+    cov_z = np.linalg.inv(Jz.T @ Jz + (np.eye(n_z) if prior else 0.0))
     cov = np.zeros((N_PARAMETERS, N_PARAMETERS))
     SN = S[:, None] * N
     cov[np.ix_(free, free)] = SN @ cov_z @ SN.T
@@ -282,7 +294,7 @@ def calibrate(
                                 params.platform_poses(ref))
     g = np.zeros(N_PARAMETERS)
     g[free] = S * (N @ solution.x)
-    dof = max(rw.size - N.shape[1], 1)
+    dof = max(rw.size - n_z, 1)
     return CalibrationResult(
         nominal=nominal, parameters=params, correction=g, covariance=cov, free=free, report=final,
         residual=residual,

@@ -121,3 +121,28 @@ def plot_validation(validation: Validation, singular: Validation, path: Path) ->
     ax.grid(which="both", alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
+
+
+def plot_before_after(before: StaticBudget, after: StaticBudget, path: Path, *,
+                      labels: tuple[str, str] = ("before calibration", "after calibration")) -> None:
+    """Paired bars of each source's TCP position std [µm] in two budgets (e.g. before/after calibration)."""
+    names = list(dict.fromkeys([*before.names, *after.names]))
+
+    def values(budget: StaticBudget) -> np.ndarray:
+        std = dict(zip(budget.names, 1e6 * budget.position_std, strict=True))
+        return np.array([std.get(n, 0.0) for n in names])
+
+    fig = Figure(figsize=(8, 0.45 * len(names) + 1.5))
+    ax = fig.subplots()
+    y = np.arange(len(names))
+    for offset, budget, label, colour in ((-0.2, before, labels[0], "tab:grey"),
+                                          (0.2, after, labels[1], "tab:blue")):
+        ax.barh(y + offset, values(budget), height=0.4, color=colour,
+                label=f"{label}: {1e6 * budget.combined_position_std:.1f} µm combined")
+    ax.set_yticks(y, names)
+    ax.invert_yaxis()
+    ax.set_xlabel("TCP position std at home (RMS radial) [µm]")
+    ax.grid(axis="x", alpha=0.3)
+    ax.legend(loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)

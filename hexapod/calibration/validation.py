@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hexapod.budget.calibrated import calibrated_sources
-from hexapod.budget.iso import PoseTest, pose_test
+from hexapod.budget.iso import axis_test, pose_test
 from hexapod.budget.sources import ErrorSource
 from hexapod.budget.static import StaticBudget, static_budget
 from hexapod.calibration.job import nominal_parameters
@@ -126,11 +126,27 @@ def budget_comparison(geometry: HexapodGeometry, sources: Sequence[ErrorSource],
     return BudgetComparison(static_budget(geometry, sources), static_budget(geometry, after))
 
 
-def iso_comparison(geometry: HexapodGeometry, sources: Sequence[ErrorSource], covariance: np.ndarray,
-                   *, positions_only: bool, seed: int = 0) -> tuple[PoseTest, PoseTest]:
-    """ISO 9283 pose tests (:func:`hexapod.budget.iso.pose_test`) before and after calibration."""
+def iso_rows(geometry: HexapodGeometry, sources: Sequence[ErrorSource], covariance: np.ndarray,
+             *, positions_only: bool, seed: int = 0) -> list[dict[str, float | str]]:
+    """ISO 9283 (P1..P5) and ISO 230-2 (x, y, z) figures [µm] before and after calibration.
+
+    Simulated on the budget's linear error model (:mod:`hexapod.budget.iso`),
+    one machine drawn from the systematic sources (same seed before and after).
+    """
     after = calibrated_sources(sources, covariance, orientation_identified=not positions_only)
-    return pose_test(geometry, sources, seed=seed), pose_test(geometry, after, seed=seed)
+    rows: list[dict[str, float | str]] = []
+    tests = [pose_test(geometry, s, seed=seed) for s in (sources, after)]
+    for k in range(len(tests[0].poses)):
+        for what in ("position_accuracy", "position_repeatability"):
+            rows.append({"figure": f"ISO 9283 P{k + 1} {'AP' if what == 'position_accuracy' else 'RP'}",
+                         "before_um": 1e6 * float(getattr(tests[0], what)[k]),
+                         "after_um": 1e6 * float(getattr(tests[1], what)[k])})
+    for axis in ("x", "y", "z"):
+        b, a = (axis_test(geometry, s, axis, seed=seed) for s in (sources, after))
+        for label, attr in (("A", "accuracy"), ("E", "systematic"), ("R", "repeatability")):
+            rows.append({"figure": f"ISO 230-2 {axis} {label}", "before_um": 1e6 * float(getattr(b, attr)),
+                         "after_um": 1e6 * float(getattr(a, attr))})
+    return rows
 
 
 __all__ = [
@@ -138,7 +154,7 @@ __all__ = [
     "HeldOut",
     "budget_comparison",
     "held_out",
-    "iso_comparison",
+    "iso_rows",
     "simulate_reference",
     "static_readings",
     "tcp_errors",
