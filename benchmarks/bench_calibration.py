@@ -20,13 +20,21 @@ Run: ``python -m benchmarks.bench_calibration`` (writes benchmarks/results/calib
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
 
 from benchmarks._results import write_results
+from hexapod.budget.figures import plot_before_after
 from hexapod.budget.spec import sensor_sources
 from hexapod.calibration.job import nominal_parameters
-from hexapod.calibration.validation import budget_comparison, held_out, simulate_reference, true_parameters
+from hexapod.calibration.validation import (
+    budget_comparison,
+    held_out,
+    iso_rows,
+    simulate_reference,
+    true_parameters,
+)
 from hexapod.geometry import HexapodGeometry
 from hexapod.twin.instruments import LaserTracker
 from hexapod.twin.true_machine import random_true_machine
@@ -35,6 +43,7 @@ from kinematics import reachable_mask
 from kinematics.calibration import ReferenceNoise, calibrate, choose_poses
 from kinematics.calibration_model import gauge_aligned
 
+FIGURES = Path(__file__).resolve().parent.parent / "docs" / "img"
 SEEDS = 10
 N_POSES = 40
 ENCODER_STD_M = 0.5e-6
@@ -48,7 +57,7 @@ def _candidates(geometry: HexapodGeometry, n: int, rng: np.random.Generator) -> 
     return poses[ok][:n]
 
 
-def run_case(geometry, tracker, poses, seed):
+def run_case(geometry, tracker, poses, seed, prior=False):
     rng = np.random.default_rng(1000 + seed)
     machine = random_true_machine(geometry, rng)
     data = simulate_reference(machine, geometry, poses, tracker, ENCODER_STD_M, rng)
@@ -58,7 +67,7 @@ def run_case(geometry, tracker, poses, seed):
     nominal = nominal_parameters(geometry)
     guess = nominal.platform_poses(data.reference) if not data.positions_only else poses
     start = time.perf_counter()
-    result = calibrate(nominal, data.encoders, data.reference, noise, guess=guess)
+    result = calibrate(nominal, data.encoders, data.reference, noise, guess=guess, prior=prior)
     seconds = time.perf_counter() - start
     truth = gauge_aligned(nominal, nominal.difference(true_parameters(machine)))
     err = (result.correction - truth)[result.free]
@@ -95,17 +104,23 @@ def main() -> None:
           f"{N_HELD_OUT} held-out poses. Encoder noise 0.5 um; tracker 5 um + 2 ppm per axis. "
           "Machine shared with other jobs: times are indicative.", ""]
     sources = sensor_sources()
-    for label, tracker in (("6-DoF tracker (20 urad)", LaserTracker(orientation_std_rad=20e-6)),
-                           ("tracker, positions only", LaserTracker())):
+    selections = {}
+    cases = (("6-DoF tracker (20 urad)", LaserTracker(orientation_std_rad=20e-6), False),
+             ("6-DoF tracker (20 urad), with prior", LaserTracker(orientation_std_rad=20e-6), True),
+             ("tracker, positions only", LaserTracker(), False),
+             ("tracker, positions only, with prior", LaserTracker(), True))
+    for label, tracker, prior in cases:
         po = tracker.positions_only
         start = time.perf_counter()
-        planned = ReferenceNoise(ENCODER_STD_M, tracker.std_m, tracker.orientation_std_rad or 0.0)
-        selection = choose_poses(nominal, candidates, N_POSES, planned, positions_only=po)
+        if po not in selections:
+            planned = ReferenceNoise(ENCODER_STD_M, tracker.std_m, tracker.orientation_std_rad or 0.0)
+            selections[po] = choose_poses(nominal, candidates, N_POSES, planned, positions_only=po)
+        selection = selections[po]
         select_s = time.perf_counter() - start
         poses = candidates[selection.indices]
         rows, results = [], []
         for seed in range(SEEDS):
-            result, row = run_case(geometry, tracker, poses, seed)
+            result, row = run_case(geometry, tracker, poses, seed, prior)
             rows.append(row)
             results.append(result)
         comparison = budget_comparison(geometry, sources, results[0].covariance, positions_only=po)
@@ -135,11 +150,25 @@ def main() -> None:
                f"{r['after_um']:.2f} | {r['after_share_pct']:.1f} |" for r in comparison.rows()]
         md += ["", "Weakly determined combinations (seed 0): "
                + ("; ".join(figures[label]["weak_combinations_seed0"]) or "none"), ""]
+        if not prior:
+            machine = random_true_machine(geometry, np.random.default_rng(1000))  # seed 0's machine
+            iso = iso_rows(machine, geometry, results[0].parameters, encoder_std_m=ENCODER_STD_M)
+            figures[label]["iso"] = iso
+            md += ["ISO figures of seed 0's true machine driven by the nominal (before) and the "
+                   "calibrated (after) model, static, encoder noise only:", "",
+                   "| figure | before [um] | after [um] |", "|---|---:|---:|"]
+            md += [f"| {r['figure']} | {r['before_um']:.2f} | {r['after_um']:.2f} |" for r in iso]
+            md.append("")
+            if not po:
+                FIGURES.mkdir(parents=True, exist_ok=True)
+                plot_before_after(comparison.before, comparison.after, FIGURES / "calibration_budget.png")
+                md += ["![budget before/after](../../docs/img/calibration_budget.png)", ""]
     # Monte Carlo over the instrument and the number of poses (positions only, 3 machines each).
     mc = []
     md += ["## What a calibration is worth per instrument and pose count (positions only, 3 machines)", "",
-           "| tracker std [um] | poses | held-out after [um] (median) | instrument RMS [um] | ratio |",
-           "|---:|---:|---:|---:|---:|"]
+           "| tracker std [um] | poses | held-out after [um] (median) | instrument RMS [um] | ratio "
+           "| anchor error [um] | offset error [um] |",
+           "|---:|---:|---:|---:|---:|---:|---:|"]
     for n_poses in (20, 40, 80):
         for std in (1e-6, 5e-6, 20e-6):
             tracker = LaserTracker(std_m=std)
@@ -148,9 +177,13 @@ def main() -> None:
             rows = [run_case(geometry, tracker, candidates[sel.indices], s)[1] for s in range(3)]
             after = float(np.median([r["held_out_after_um"] for r in rows]))
             inst = float(np.median([r["instrument_rms_um"] for r in rows]))
+            anchor = float(np.median([r["anchor_error_rms_um"] for r in rows]))
+            offset = float(np.median([r["offset_error_rms_um"] for r in rows]))
             mc.append({"tracker_std_um": 1e6 * std, "n_poses": n_poses, "held_out_after_um": after,
-                       "instrument_rms_um": inst})
-            md.append(f"| {1e6 * std:g} | {n_poses} | {after:.2f} | {inst:.2f} | {after / inst:.2f} |")
+                       "instrument_rms_um": inst, "anchor_error_rms_um": anchor,
+                       "offset_error_rms_um": offset})
+            md.append(f"| {1e6 * std:g} | {n_poses} | {after:.2f} | {inst:.2f} | {after / inst:.2f} "
+                      f"| {anchor:.1f} | {offset:.1f} |")
     figures["monte_carlo"] = mc
     path = write_results("calibration", figures, "\n".join(md))
     print("\n".join(md))

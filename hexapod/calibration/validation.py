@@ -13,9 +13,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from hexapod.budget.calibrated import calibrated_sources
-from hexapod.budget.iso import axis_test, pose_test
+from hexapod.budget.iso import AxisTest, PoseTest, iso9283_poses
 from hexapod.budget.sources import ErrorSource
 from hexapod.budget.static import StaticBudget, static_budget
 from hexapod.calibration.job import nominal_parameters
@@ -23,7 +24,9 @@ from hexapod.calibration.reference import ReferenceData, check_reference
 from hexapod.geometry import HexapodGeometry
 from hexapod.twin.instruments import LaserTracker
 from hexapod.twin.true_machine import TrueMachine
+from hexapod.workspace import DEFAULT_WORKSPACE, Workspace
 from kinematics.calibration_model import KinematicParameters, forward_poses
+from kinematics.se3 import xyzquat_to_rt
 
 
 def true_parameters(machine: TrueMachine) -> KinematicParameters:
@@ -126,26 +129,60 @@ def budget_comparison(geometry: HexapodGeometry, sources: Sequence[ErrorSource],
     return BudgetComparison(static_budget(geometry, sources), static_budget(geometry, after))
 
 
-def iso_rows(geometry: HexapodGeometry, sources: Sequence[ErrorSource], covariance: np.ndarray,
-             *, positions_only: bool, seed: int = 0) -> list[dict[str, float | str]]:
-    """ISO 9283 (P1..P5) and ISO 230-2 (x, y, z) figures [µm] before and after calibration.
+def _attained(machine: TrueMachine, model: KinematicParameters, tcp_commands: np.ndarray, n_cycles: int,
+              encoder_std_m: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Deviations of the attained from the commanded TCP: position (cycles, P, 3) [m], rotation vector [rad].
 
-    Simulated on the budget's linear error model (:mod:`hexapod.budget.iso`),
-    one machine drawn from the systematic sources (same seed before and after).
+    The controller commands the encoder lengths of ``model``'s IK; the servo holds each encoder
+    there within ``encoder_std_m`` per visit, and the true machine ends where those lengths put it.
     """
-    after = calibrated_sources(sources, covariance, orientation_identified=not positions_only)
+    platform = model.platform_poses(tcp_commands)
+    commanded = model.encoder_lengths(platform)
+    truth = true_parameters(machine)
+    R_cmd, p_cmd = xyzquat_to_rt(tcp_commands)
+    position, rotation = [], []
+    for _ in range(n_cycles):
+        held = commanded + encoder_std_m * rng.standard_normal(commanded.shape)
+        R, p = xyzquat_to_rt(truth.tcp_poses(forward_poses(truth, held, platform)))
+        position.append(p - p_cmd)
+        rotation.append(Rotation.from_matrix(np.einsum("pji,pjk->pik", R_cmd, R)).as_rotvec())
+    return np.array(position), np.array(rotation)
+
+
+def iso_rows(machine: TrueMachine, nominal: HexapodGeometry, calibrated: KinematicParameters, *,
+             encoder_std_m: float, n_cycles: int = 30, seed: int = 0,
+             workspace: Workspace = DEFAULT_WORKSPACE) -> list[dict[str, float | str]]:
+    """ISO 9283 (P1..P5 ``AP``, ``RP``) and ISO 230-2 (x, y, z: ``A``, ``E``, ``R``) [µm], before and after.
+
+    Static: the true machine driven by the nominal model (before) and by the calibrated one
+    (after), ``n_cycles`` visits (ISO 230-2: 5 runs per direction over 11 targets). The machine
+    has no reversal error in this static model, so both directions see the same distribution.
+    """
     rows: list[dict[str, float | str]] = []
-    tests = [pose_test(geometry, s, seed=seed) for s in (sources, after)]
-    for k in range(len(tests[0].poses)):
-        for what in ("position_accuracy", "position_repeatability"):
-            rows.append({"figure": f"ISO 9283 P{k + 1} {'AP' if what == 'position_accuracy' else 'RP'}",
-                         "before_um": 1e6 * float(getattr(tests[0], what)[k]),
-                         "after_um": 1e6 * float(getattr(tests[1], what)[k])})
-    for axis in ("x", "y", "z"):
-        b, a = (axis_test(geometry, s, axis, seed=seed) for s in (sources, after))
+    models = (nominal_parameters(nominal), calibrated)
+    p_targets = models[0].tcp_poses(iso9283_poses(nominal, workspace))
+    tests = [PoseTest.from_deviations(p_targets, *_attained(machine, m, p_targets, n_cycles, encoder_std_m,
+                                                               np.random.default_rng(seed))) for m in models]
+    for k in range(len(p_targets)):
+        for label, attr in (("AP", "position_accuracy"), ("RP", "position_repeatability")):
+            rows.append({"figure": f"ISO 9283 P{k + 1} {label}",
+                         "before_um": 1e6 * float(getattr(tests[0], attr)[k]),
+                         "after_um": 1e6 * float(getattr(tests[1], attr)[k])})
+    targets = np.linspace(-workspace.translation_m, workspace.translation_m, 11)
+    for j, axis in enumerate("xyz"):
+        offsets = np.zeros((11, 6))
+        offsets[:, j] = targets / max(workspace.translation_m, np.finfo(float).tiny)
+        commands = models[0].tcp_poses(workspace.poses_from_offsets(nominal, offsets))
+        axis_tests = []
+        for m in models:
+            rng = np.random.default_rng(seed + 1 + j)
+            up = _attained(machine, m, commands, 5, encoder_std_m, rng)[0][..., j]
+            down = _attained(machine, m, commands, 5, encoder_std_m, rng)[0][..., j]
+            axis_tests.append(AxisTest.from_deviations(axis, targets, up, down))
         for label, attr in (("A", "accuracy"), ("E", "systematic"), ("R", "repeatability")):
-            rows.append({"figure": f"ISO 230-2 {axis} {label}", "before_um": 1e6 * float(getattr(b, attr)),
-                         "after_um": 1e6 * float(getattr(a, attr))})
+            rows.append({"figure": f"ISO 230-2 {axis} {label}",
+                         "before_um": 1e6 * float(getattr(axis_tests[0], attr)),
+                         "after_um": 1e6 * float(getattr(axis_tests[1], attr))})
     return rows
 
 

@@ -7,7 +7,7 @@ import pytest
 
 from hexapod.budget.spec import sensor_sources
 from hexapod.calibration import InstrumentNoise, calibrate_machine, check_reference, read_reference
-from hexapod.calibration.validation import budget_comparison, held_out, simulate_reference
+from hexapod.calibration.validation import budget_comparison, held_out, iso_rows, simulate_reference
 from hexapod.errors import DataError
 from hexapod.geometry import HexapodGeometry
 from hexapod.io.tables import write_table_atomic
@@ -39,6 +39,16 @@ def test_calibration_removes_the_geometry_error_and_the_budget_share():
     assert comparison.geometry_share(comparison.after) < 0.10
     names = [row["source"] for row in comparison.rows()]
     assert "calibrated_geometry" in names and names[-1] == "combined"
+    # ISO 9283 on the true machine: pose accuracy falls to the instrument's level, repeatability
+    # (encoder noise only) is the model's business not at all
+    rows = {r["figure"]: r for r in iso_rows(machine, GEOMETRY, result.parameters, encoder_std_m=0.5e-6,
+                                             n_cycles=5)}
+    for k in range(1, 6):
+        ap = rows[f"ISO 9283 P{k} AP"]
+        assert ap["after_um"] < min(0.5 * ap["before_um"], 3 * 1e6 * instrument.position_std_m)
+        rp = rows[f"ISO 9283 P{k} RP"]
+        assert rp["after_um"] == pytest.approx(rp["before_um"], rel=0.2)
+    assert rows["ISO 230-2 x E"]["after_um"] < rows["ISO 230-2 x E"]["before_um"]
 
 
 def test_instruments_are_seeded_and_sized_as_specified():
