@@ -5,6 +5,7 @@ Sources (:mod:`~hexapod.budget.sources`) map onto the geometry-error vector of
 Carlo validation, dynamic (PSD) budget, design sweeps and the report build on it.
 """
 
+from hexapod.budget.calibrated import CalibratedGeometry, calibrated_sources
 from hexapod.budget.dynamic import (
     DynamicBudget,
     NoiseInput,
@@ -47,6 +48,7 @@ __all__ = [
     "BaseAnchorErrors",
     "BudgetSpec",
     "BudgetStudy",
+    "CalibratedGeometry",
     "Design",
     "DesignResult",
     "DynamicBudget",
@@ -69,6 +71,7 @@ __all__ = [
     "Validation",
     "WorkspaceBudget",
     "axis_test",
+    "calibrated_sources",
     "default_sources",
     "design_grid",
     "dynamic_budget",
