@@ -46,6 +46,7 @@ COMMANDS: tuple[str, ...] = (
     "hexapod.cli.view_command",
     "hexapod.cli.strut_command",
     "hexapod.cli.budget_command",
+    "hexapod.cli.calibrate_command",
 )
 
 #: Exit statuses of the error contract (see the module docstring).
