@@ -173,7 +173,7 @@ def main(argv: list[str]) -> int:
                                             solver, estimators,
                                             tag=f"Default twin, circle seeds 1..{args.seeds}")
     figures["default_twin"] = default_fig
-    lines += periodic_observability(free_run) + [""]
+    lines += [*periodic_observability(free_run), ""]
     rng = np.random.default_rng(2026)
     random_results = []
     for j in range(args.random_twins):

@@ -103,7 +103,7 @@ def fit_backlash_from_accelerometer(
     screw_lead_m: float,
     window_s: float = 0.12,
     harmonics: int = 0,
-    iterations: int = 4,
+    iterations: int = 10,
     source: str = "",
 ) -> BacklashFit:
     """Fit the play ``w`` of one strut from its encoder and strut-end accelerometer.
