@@ -2,13 +2,19 @@
 
 This package knows nothing of six struts or of kinematics. The sub-packages
 are :mod:`estimation.sensors`, :mod:`estimation.correction`,
-:mod:`estimation.filters` and :mod:`estimation.consistency`; their main
+:mod:`estimation.filters`, :mod:`estimation.consistency` and
+:mod:`estimation.compensation`; their main
 names are re-exported here::
 
     from estimation import AccelerometerSpec, EncoderSpec, fuse_strut
     spec = AccelerometerSpec.kistler_8304b2()
 """
 
+from estimation.compensation import (
+    EncoderCompensation,
+    fit_backlash_from_accelerometer,
+    fit_with_reference,
+)
 from estimation.consistency import (
     NisGate,
     chi2_interval,
@@ -39,6 +45,7 @@ __all__ = [
     "AccelerometerSpec",
     "ConfigError",
     "DataError",
+    "EncoderCompensation",
     "EncoderSpec",
     "EstimationError",
     "FusedStrut",
@@ -52,6 +59,8 @@ __all__ = [
     "correct_acceleration",
     "design_lowpass_fir",
     "detect_rests",
+    "fit_backlash_from_accelerometer",
+    "fit_with_reference",
     "fraction_outside",
     "fuse_strut",
     "innovation_whiteness",
