@@ -69,30 +69,39 @@ class BacklashFit:
     notes: tuple[str, ...]
 
 
-def reversal_indices(encoder_m: NDArray[np.float64], width_m: float) -> NDArray[np.intp]:
-    """Sample indices ``(R,)`` where the take-up of a play ``width_m`` [m] ends after each reversal.
+def reversal_indices(encoder_m: NDArray[np.float64], width_m: float
+                     ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Where the take-up of a play ``width_m`` [m] starts and ends at each reversal, ``(R,)`` each.
 
-    That is where the nut, at rest since the reversal, is struck into motion
-    again and the accelerometer sees it; a take-up spread over a dwell (the
-    motor creeping back) is not seen at all.
+    The start is the last sample with the play engaged before the reversal,
+    the end the first with it engaged on the other side: there the nut, at
+    rest since the start, is struck into motion again and the accelerometer
+    sees it.
     """
     d, known = direction(encoder_m, width_m)
     ends = np.flatnonzero(known & (np.abs(d) > 0.999))
     signs = np.sign(d[ends])
     flips = np.flatnonzero(np.diff(signs) != 0)
-    return ends[flips + 1].astype(np.intp)
+    return ends[flips].astype(np.intp), ends[flips + 1].astype(np.intp)
 
 
-def _windows(x: NDArray[np.float64], width: float, half: int) -> list[tuple[int, int, int]]:
-    revs = reversal_indices(x, width)
-    out = []
+def _windows(x: NDArray[np.float64], width: float, half: int
+             ) -> tuple[list[tuple[int, int, int]], int]:
+    # A take-up spread over more than a quarter of the window (the motor
+    # creeping back at the end of a move, a reversal from rest) is a slow
+    # displacement that the per-window cubic takes for drift: left out.
+    starts, revs = reversal_indices(x, width)
+    out, slow = [], 0
     for j, r in enumerate(revs):
+        if revs[j] - starts[j] > half // 2:
+            slow += 1
+            continue
         lo_gap = (r - revs[j - 1]) // 2 if j > 0 else half
         hi_gap = (revs[j + 1] - r) // 2 if j + 1 < len(revs) else half
         lo, hi = max(r - min(half, lo_gap), 0), min(r + min(half, hi_gap), x.size)
         if hi - lo >= 12:
             out.append((int(lo), int(hi), int(r)))
-    return out
+    return out, slow
 
 
 def fit_backlash_from_accelerometer(
@@ -139,8 +148,9 @@ def fit_backlash_from_accelerometer(
     width = hysteresis
     fit: LeastSquares | None = None
     windows: list[tuple[int, int, int]] = []
+    slow = 0
     for _ in range(iterations):
-        windows = _windows(x, width, half)
+        windows, slow = _windows(x, width, half)
         if not windows:
             break
         fit = _fit_windows(tt, x, a, windows, width, half, screw_lead_m, harmonics)
@@ -148,8 +158,12 @@ def fit_backlash_from_accelerometer(
         if abs(new_width - width) < 1e-9:
             break
         width = max(new_width, hysteresis)
+    if slow:
+        notes.append(f"{slow} reversal(s) left out: the take-up lasted over a quarter of the "
+                     f"{window_s} s window (from rest or a dwell), too slow for the accelerometer")
     if fit is None:
-        notes.append("backlash not identified: no reversal of the encoder in the data")
+        notes.append("backlash not identified: no reversal of the encoder in the data" if not slow
+                     else "backlash not identified: no reversal with a quick take-up")
         comp = EncoderCompensation(screw_lead_m=screw_lead_m, method="accelerometer",
                                    table_positions_m=(float(x.mean()),), source=source)
         return BacklashFit(comp, 0, float("nan"), (), (), tuple(notes))

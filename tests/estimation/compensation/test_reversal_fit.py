@@ -15,9 +15,9 @@ DT = 1e-3
 
 
 def _strut(rng: np.random.Generator, width: float, mode_hz: float, noise_m_s2: float):
-    """Sinusoidal strut motion, play, a structural mode; encoder and accelerometer at 10 kHz/1 kHz."""
-    fine = 10
-    t = np.arange(0.0, 12.0, DT / fine)
+    """Sinusoidal strut motion, play, a structural mode; encoder and accelerometer at 5 kHz/1 kHz."""
+    fine = 5
+    t = np.arange(0.0, 10.0, DT / fine)
     motor = 0.01 * np.sin(2 * np.pi * 0.4 * t) + 0.004 * np.sin(2 * np.pi * 1.1 * t)
     nut = play_operator(motor, width, initial_direction=1)
     w, c = 2 * np.pi * mode_hz, 2 * 0.05 * 2 * np.pi * mode_hz
