@@ -4,7 +4,7 @@ Run: ``python -m benchmarks.bench_compensation [--seeds 3] [--random-twins 3]`` 
 benchmarks/results/compensation.json and compensation.md).
 
 Commissioning: the twin's point-to-point ``"moves"`` path (struts over 32-46 mm,
-6-11 reversals each, rests between moves), seed 100, with the true strut
+reversals between moves, after rests), seed 100, with the true strut
 lengths as the reference (a laser interferometer per strut). Evaluation: the
 default circle at other seeds. Rows, TCP position / orientation RMS:
 (i) FK of the raw encoders, (ii) FK of the compensated encoders, (iii) fused
@@ -123,6 +123,7 @@ def study(hexapod, spec, seeds, solver, estimators, *, tag: str) -> tuple[dict, 
                                reference=commissioning.lengths, screw_lead_m=lead)
     free_run = simulate_hexapod(hexapod, "circle", spec, seed=99, solver=solver)
     backlash_only = learn_backlash(free_run.recording, screw_lead_m=lead)
+    from_moves = learn_backlash(commissioning.recording, screw_lead_m=lead)
     results = [evaluate_run(hexapod, simulate_hexapod(hexapod, "circle", spec, seed=k,
                                                       solver=solver),
                             comps, backlash_only, solver, estimators) for k in seeds]
@@ -131,9 +132,13 @@ def study(hexapod, spec, seeds, solver, estimators, *, tag: str) -> tuple[dict, 
              "", *_learned(comps, spec), "", "Reference-free backlash (circle seed 99), µm: "
              + ", ".join(f"{c.backlash_m * 1e6:.2f} ± {c.backlash_std_m * 1e6:.2f} "
                          f"({s.backlash_m * 1e6:.2f})"
-                         for c, s in zip(backlash_only, spec.struts, strict=True)), ""]
+                         for c, s in zip(backlash_only, spec.struts, strict=True)), "",
+             f"Reference-free backlash on the {COMMISSIONING} run (take-ups from rest), µm: "
+             + ", ".join(f"{c.backlash_m * 1e6:.2f} ± {c.backlash_std_m * 1e6:.2f}"
+                         for c in from_moves), ""]
     figures["learned"] = [c.to_dict() for c in comps]
     figures["backlash_reference_free_um"] = [c.backlash_m * 1e6 for c in backlash_only]
+    figures["backlash_reference_free_moves_um"] = [c.backlash_m * 1e6 for c in from_moves]
     figures["backlash_true_um"] = [s.backlash_m * 1e6 for s in spec.struts]
     return figures, lines, [free_run]
 
