@@ -87,13 +87,15 @@ def reversal_indices(encoder_m: NDArray[np.float64], width_m: float
 
 def _windows(x: NDArray[np.float64], width: float, half: int
              ) -> tuple[list[tuple[int, int, int]], int]:
-    # A take-up spread over more than a quarter of the window (the motor
-    # creeping back at the end of a move, a reversal from rest) is a slow
-    # displacement that the per-window cubic takes for drift: left out.
+    # A reversal where the motor lingers near its turning point for more than
+    # a quarter of the window (a dwell, a reversal from rest, the servo
+    # creeping back) spreads the take-up into a slow displacement that the
+    # per-window cubic takes for drift: left out.
     starts, revs = reversal_indices(x, width)
     out, slow = [], 0
     for j, r in enumerate(revs):
-        if revs[j] - starts[j] > half // 2:
+        near = np.abs(x[max(starts[j] - half, 0):r + 1] - x[starts[j]]) <= width
+        if np.count_nonzero(near) > half // 2:
             slow += 1
             continue
         lo_gap = (r - revs[j - 1]) // 2 if j > 0 else half
@@ -159,7 +161,8 @@ def fit_backlash_from_accelerometer(
             break
         width = max(new_width, hysteresis)
     if slow:
-        notes.append(f"{slow} reversal(s) left out: the take-up lasted over a quarter of the "
+        notes.append(f"{slow} reversal(s) left out: the motor lingered at the turning point over a "
+                     f"quarter of the "
                      f"{window_s} s window (from rest or a dwell), too slow for the accelerometer")
     if fit is None:
         notes.append("backlash not identified: no reversal of the encoder in the data" if not slow
