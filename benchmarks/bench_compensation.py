@@ -4,7 +4,7 @@ Run: ``python -m benchmarks.bench_compensation [--seeds 3] [--random-twins 3]`` 
 benchmarks/results/compensation.json and compensation.md).
 
 Commissioning: the twin's point-to-point ``"moves"`` path (struts over 32-46 mm,
-reversals between moves, after rests), seed 100, with the true strut
+reversing mid-move and between moves), seed 100, with the true strut
 lengths as the reference (a laser interferometer per strut). Evaluation: the
 default circle at other seeds. Rows, TCP position / orientation RMS:
 (i) FK of the raw encoders, (ii) FK of the compensated encoders, (iii) fused
@@ -12,8 +12,8 @@ on compensated encoders, (iv) fused on raw encoders, (v) as (iii) with a
 smaller nut-offset std in the filter (the default one assumes an
 uncompensated screw), (vi)/(vii) FK and fused with the reference-free
 backlash alone (learned from the accelerometers on a circle run, seed 99:
-the take-up at the circle's reversals is quick enough to be seen; on the
-"moves" path the take-ups start from rest and are not).
+the take-up at the circle's reversals is seen; on the "moves" path the
+estimate collapses to 1-2 µm, also reported).
 
 Randomised twins: per strut backlash 2-20 µm, periodic lead error 1-6 µm at a
 random phase, cumulative lead error +-6e-5; each learned on its own "moves"
@@ -133,7 +133,7 @@ def study(hexapod, spec, seeds, solver, estimators, *, tag: str) -> tuple[dict, 
              + ", ".join(f"{c.backlash_m * 1e6:.2f} ± {c.backlash_std_m * 1e6:.2f} "
                          f"({s.backlash_m * 1e6:.2f})"
                          for c, s in zip(backlash_only, spec.struts, strict=True)), "",
-             f"Reference-free backlash on the {COMMISSIONING} run (take-ups from rest), µm: "
+             f"Reference-free backlash on the {COMMISSIONING} run (fails, see docs), µm: "
              + ", ".join(f"{c.backlash_m * 1e6:.2f} ± {c.backlash_std_m * 1e6:.2f}"
                          for c in from_moves), ""]
     figures["learned"] = [c.to_dict() for c in comps]
