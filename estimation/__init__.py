@@ -18,6 +18,11 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from estimation.compensation import (
+        EncoderCompensation,
+        fit_backlash_from_accelerometer,
+        fit_with_reference,
+    )
     from estimation.consistency import (
         MonitorSpec,
         NisGate,
@@ -64,6 +69,9 @@ if TYPE_CHECKING:
 # Importing the package stays cheap (the command line's --help must not load the
 # whole numerical stack): each name is imported from its module on first use.
 _EXPORTS: dict[str, str] = {
+    "EncoderCompensation": "estimation.compensation",
+    "fit_backlash_from_accelerometer": "estimation.compensation",
+    "fit_with_reference": "estimation.compensation",
     "MonitorSpec": "estimation.consistency",
     "monitor_step": "estimation.consistency",
     "FaultMonitor": "estimation.faults",
@@ -107,6 +115,7 @@ __all__ = [
     "AccelerometerSpec",
     "ConfigError",
     "DataError",
+    "EncoderCompensation",
     "EncoderSpec",
     "EstimationError",
     "FaultMonitor",
@@ -126,6 +135,8 @@ __all__ = [
     "design_lowpass_fir",
     "detect_faults",
     "detect_rests",
+    "fit_backlash_from_accelerometer",
+    "fit_with_reference",
     "fraction_outside",
     "fuse_strut",
     "innovation_whiteness",
