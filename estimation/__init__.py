@@ -3,7 +3,7 @@
 This package knows nothing of six struts or of kinematics. The sub-packages
 are :mod:`estimation.sensors`, :mod:`estimation.correction`,
 :mod:`estimation.filters`, :mod:`estimation.consistency` and
-:mod:`estimation.faults`; their main
+:mod:`estimation.faults`, :mod:`estimation.compensation`; their main
 names are re-exported here::
 
     from estimation import AccelerometerSpec, EncoderSpec, fuse_strut

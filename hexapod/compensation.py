@@ -19,6 +19,7 @@ accelerometers around reversals.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 from scipy.signal import savgol_filter
@@ -169,6 +170,4 @@ def compensate_recording(recording: Recording, compensations: Sequence[EncoderCo
         initial_direction) else tuple(initial_direction)  # type: ignore[arg-type]
     encoders = np.stack([c.apply(recording.encoders[:, leg], initial_direction=starts[leg])
                          for leg, c in enumerate(compensations)], axis=1)
-    return Recording(t=recording.t, encoders=encoders, accels=recording.accels,
-                     temperatures=recording.temperatures, reference=recording.reference,
-                     source=recording.source)
+    return replace(recording, encoders=encoders)

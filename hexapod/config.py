@@ -209,6 +209,9 @@ def _config_from(data: Mapping[str, Any]) -> Config:
     from hexapod.pipeline.settings import settings_values
 
     settings_values(config)
+    from hexapod.encoder_corrections import EncoderCorrections
+
+    EncoderCorrections.from_config(config)
     return config
 
 

@@ -9,7 +9,6 @@ whoever reads encoders for the machine adds them.
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -101,38 +100,15 @@ def calibration_to_dict(result: CalibrationResult, instrument: InstrumentNoise, 
     }
 
 
-def _toml_value(value: object) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        return repr(value) if math.isfinite(value) else ("nan" if math.isnan(value) else
-                                                          ("inf" if value > 0 else "-inf"))
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(value, list | tuple):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    raise TypeError(f"cannot write {type(value).__name__} to TOML")
-
-
-def toml_text(tables: Mapping[str, Mapping[str, Any]]) -> str:
-    """TOML of top-level tables of plain values (floats, ints, bools, strings, lists)."""
-    lines: list[str] = []
-    for name, table in tables.items():
-        lines.append(f"[{name}]")
-        lines += [f"{key} = {_toml_value(value)}" for key, value in table.items()]
-        lines.append("")
-    return "\n".join(lines)
-
-
 def write_machine_file(path: str | os.PathLike[str], geometry: HexapodGeometry,
-                       calibration: Mapping[str, Any]) -> Path:
-    """Write ``[geometry]`` and ``[calibration]`` to ``path``; return it."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(toml_text({"geometry": geometry.to_dict(), "calibration": calibration}))
-    return path
+                       calibration: Mapping[str, Any], *,
+                       base: str | os.PathLike[str] | None = None) -> Path:
+    """Write ``[geometry]`` and ``[calibration]`` to ``path`` (over ``base``'s other sections)."""
+    from hexapod.model_file import write_model_file
+
+    return write_model_file(path, {"geometry": geometry.to_dict(), "calibration": calibration},
+                            base=base, header="Machine model file; [geometry] and [calibration] "
+                                              "written by `hexapod calibrate`.")
 
 
 __all__ = [
@@ -141,6 +117,5 @@ __all__ = [
     "calibrated_geometry",
     "calibration_to_dict",
     "nominal_parameters",
-    "toml_text",
     "write_machine_file",
 ]

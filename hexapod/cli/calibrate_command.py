@@ -5,17 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import numpy as np
-
-from hexapod.calibration import (
-    InstrumentNoise,
-    calibrate_machine,
-    calibrated_geometry,
-    calibration_to_dict,
-    read_reference,
-    write_machine_file,
-)
-from hexapod.geometry import HexapodGeometry
+from hexapod.cli import _files
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -45,6 +35,22 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Calibrate, write the files and print a short table."""
+    _files.check_output_file(args.out, inputs=(args.reference, args.config), suffixes=(".toml",))
+    if args.urdf is not None:
+        _files.check_output_file(args.urdf, inputs=(args.reference, args.config, args.out),
+                                 option="--urdf", suffixes=(".urdf",))
+    import numpy as np
+
+    from hexapod.calibration import (
+        InstrumentNoise,
+        calibrate_machine,
+        calibrated_geometry,
+        calibration_to_dict,
+        read_reference,
+        write_machine_file,
+    )
+    from hexapod.geometry import HexapodGeometry
+
     geometry = HexapodGeometry.default()
     if args.config is not None:
         from hexapod.config import load_config
@@ -55,7 +61,8 @@ def run(args: argparse.Namespace) -> int:
     data = read_reference(args.reference, geometry, positions_only=args.positions_only)
     result = calibrate_machine(geometry, data, instrument)
     calibrated = calibrated_geometry(geometry, result.parameters)
-    write_machine_file(args.out, calibrated, calibration_to_dict(result, instrument, str(args.reference)))
+    write_machine_file(args.out, calibrated, calibration_to_dict(result, instrument, str(args.reference)),
+                       base=args.config)
     print(f"calibrated from {result.n_poses} poses ({'positions' if data.positions_only else 'poses'}, "
           f"{result.residual.upper()} residual): TCP residual RMS {1e6 * result.position_rms_m:.2f} um, "
           f"chi2/dof {result.chi2_per_dof:.2f}, O1 {result.report.observability:.3g}")

@@ -70,6 +70,7 @@ def run(args: argparse.Namespace) -> int:
     """Estimate (identifying the struts first if needed), write the results, print the table."""
     _files.check_output_file(args.out, inputs=(args.recording, args.config, args.model))
     from hexapod.config import load_config
+    from hexapod.encoder_corrections import EncoderCorrections
     from hexapod.io import read_recording
     from hexapod.model import Hexapod
     from hexapod.pipeline.accuracy import format_table
@@ -93,6 +94,10 @@ def run(args: argparse.Namespace) -> int:
                                  accelerometers=settings.accelerometers)
     for line in recording.notes:
         _files.note(line)
+    corrections = EncoderCorrections.from_config(config)
+    if corrections.active:
+        recording = corrections.apply(recording)
+        _files.note(f"encoders corrected by the model file: {corrections.describe()}")
     progress = len(recording) > PROGRESS_MIN_SAMPLES
     extra: dict[str, object] = {"model_source": settings.model_source}
     if not settings.identified and not args.no_identify:

@@ -38,6 +38,7 @@ def run(args: argparse.Namespace) -> int:
         _files.check_output_file(args.report, inputs=(args.recording, args.config, args.out),
                                  option="--report", suffixes=(".png",))
     from hexapod.config import load_config
+    from hexapod.encoder_corrections import EncoderCorrections
     from hexapod.io import read_recording
     from hexapod.model import Hexapod
     from hexapod.model_file import write_model_file
@@ -45,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     from hexapod.pipeline.settings import EstimatorSettings
 
     config = load_config(args.config)
-    recording = read_recording(args.recording)
+    recording = EncoderCorrections.from_config(config).apply(read_recording(args.recording))
     hexapod = Hexapod.from_geometry(config.geometry)
     settings = EstimatorSettings.from_config(config)
     if args.accel_units is not None:

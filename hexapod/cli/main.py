@@ -43,6 +43,7 @@ COMMANDS: tuple[str, ...] = (
     "hexapod.cli.simulate_command",
     "hexapod.cli.estimate_command",
     "hexapod.cli.identify_command",
+    "hexapod.cli.compensate_command",
     "hexapod.cli.view_command",
     "hexapod.cli.strut_command",
     "hexapod.cli.budget_command",

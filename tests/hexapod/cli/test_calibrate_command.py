@@ -41,10 +41,10 @@ def test_calibrate_writes_a_machine_file(tmp_path, capsys):
     assert calibration["n_poses"] == 40 and calibration["positions_only"] is False
     assert len(calibration["parameter_std"]) == len(calibration["parameter_names"]) == 48
     assert calibration["n_identifiable"] == 42  # 48 less the six platform-frame gauge freedoms
-    # the loader reads the [geometry] back (it does not know [calibration] yet)
-    geometry_only = tmp_path / "geometry.toml"
-    geometry_only.write_text(out.read_text().split("[calibration]")[0])
-    loaded = load_config(geometry_only).geometry
+    # the loader reads the machine file back, [calibration] included
+    config = load_config(out)
+    loaded = config.geometry
+    assert config.calibration["n_poses"] == 40
     # the written machine (geometry + length offsets) predicts held-out TCP positions of the true
     # machine within 1.5x the tracker's radial noise (anchors alone are not the test: a length
     # offset and its base anchor moved along the strut are only weakly separable)

@@ -1,0 +1,103 @@
+"""What commissioning learnt about the encoders, applied at the edge: compensation and offsets.
+
+The machine model file may hold, per strut, an encoder compensation
+(``[compensation.strutN]``: backlash play and lead-error table, learnt by
+``hexapod compensate``) and, from geometric calibration, the struts' length
+offsets (``[calibration] length_offsets_m``: anchor-to-anchor length =
+encoder + offset, learnt by ``hexapod calibrate``). Both are systematic
+corrections of the encoder readings, so they are applied to the recording
+before anything else reads it; the estimator then runs unchanged.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from estimation.compensation import EncoderCompensation
+from estimation.errors import ConfigError
+from hexapod.io.recording import Recording
+
+if TYPE_CHECKING:
+    from hexapod.config import Config
+
+
+def compensations_from_table(table: Mapping[str, Any]) -> tuple[EncoderCompensation, ...] | None:
+    """The six struts' compensation of a ``[compensation]`` table (None if it is empty)."""
+    if not table:
+        return None
+    names = [f"strut{i}" for i in range(1, 7)]
+    unknown = sorted(set(table) - set(names))
+    if unknown:
+        raise ConfigError(f"compensation.{unknown[0]}: unknown table; expected strut1 ... strut6")
+    missing = [name for name in names if name not in table]
+    if missing:
+        raise ConfigError(f"compensation.{missing[0]}: missing; expected all six struts or none")
+    return tuple(EncoderCompensation.from_dict(table[name], where=f"compensation.{name}")
+                 for name in names)
+
+
+def length_offsets_from_table(table: Mapping[str, Any]) -> np.ndarray:
+    """``(6,)`` length offsets [m] of a ``[calibration]`` table (zeros without one)."""
+    value = table.get("length_offsets_m", [0.0] * 6)
+    try:
+        offsets = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(f"calibration.length_offsets_m: {value!r}; expected six lengths in m") \
+            from None
+    if offsets.shape != (6,) or not np.isfinite(offsets).all():
+        raise ConfigError(f"calibration.length_offsets_m: {value!r}; expected six finite lengths in m")
+    return offsets
+
+
+@dataclass(frozen=True, eq=False)
+class EncoderCorrections:
+    """The encoder corrections of one machine model file.
+
+    Attributes
+    ----------
+    compensations
+        Six :class:`~estimation.compensation.EncoderCompensation`, or None.
+    length_offsets_m
+        ``(6,)`` added to each (compensated) reading [m].
+    """
+
+    compensations: tuple[EncoderCompensation, ...] | None
+    length_offsets_m: np.ndarray
+
+    @classmethod
+    def from_config(cls, config: Config) -> EncoderCorrections:
+        """The corrections the model file ``config`` holds (checked: errors name the key)."""
+        return cls(compensations_from_table(config.compensation),
+                   length_offsets_from_table(config.calibration))
+
+    @property
+    def active(self) -> bool:
+        """True when there is something to correct."""
+        return self.compensations is not None or bool(np.any(self.length_offsets_m))
+
+    def describe(self) -> str:
+        """One line: what is applied."""
+        parts = []
+        if self.compensations is not None:
+            parts.append("encoder compensation (" + ", ".join(
+                sorted({c.method for c in self.compensations})) + ")")
+        if np.any(self.length_offsets_m):
+            parts.append(f"length offsets up to {np.abs(self.length_offsets_m).max() * 1e6:.1f} um")
+        return " and ".join(parts) if parts else "none"
+
+    def apply(self, recording: Recording) -> Recording:
+        """``recording`` with its encoders compensated and offset (itself if nothing applies)."""
+        if not self.active:
+            return recording
+        from hexapod.compensation import compensate_recording
+
+        out = recording if self.compensations is None else compensate_recording(
+            recording, self.compensations)
+        return replace(out, encoders=out.encoders + self.length_offsets_m)
+
+
+__all__ = ["EncoderCorrections", "compensations_from_table", "length_offsets_from_table"]
