@@ -19,17 +19,27 @@ import numpy as np
 import pinocchio as pin
 
 from estimation.errors import ConfigError, DataError
+from estimation.faults import SensorFault
 from estimation.filters.smoother import rts_smooth_arrays
 from estimation.sensors.units import STANDARD_GRAVITY
 from hexapod.io.recording import Recording
 from hexapod.io.results import PoseFlag
-from hexapod.pipeline.prepass import ACCEL_FAULTS, corrected_accelerations, sensor_faults
+from hexapod.pipeline.prepass import (
+    ACCEL_FAULTS,
+    corrected_accelerations,
+    encoder_steps,
+    sensor_faults,
+)
 from hexapod.pipeline.results import EstimatedTrajectory, strut_flags
 from kinematics import ik_jacobian, rt_to_xyzquat, se3_to_xyzquat, tcp_adjoint, xyzquat_to_rt
 from kinematics.covariance import linear_tcp_covariance
 
 if TYPE_CHECKING:
     from hexapod.pipeline.estimator import PoseEstimator
+
+
+#: A net encoder jump above this [m] is a slip of the count, flagged to the end of the run.
+ENCODER_STEP_THRESHOLD_M = 5e-6
 
 
 def tcp_covariance(
@@ -124,7 +134,10 @@ def run_recording(
         # Batch: the offline bits (each fault from the start of the evidence
         # that decided it), so no row that saw the fault goes unflagged.
         fault_bits = np.ascontiguousarray(faults.offline_bits.T)
-        faulty = fault_bits != 0
+        jumps = (fault_bits & int(SensorFault.ENCODER_JUMP)) != 0
+        # A slip of the encoder's count stays in every later reading: flagged to the end.
+        faulty = (fault_bits != 0) | encoder_steps(recording.encoders, jumps,
+                                                   ENCODER_STEP_THRESHOLD_M)
         accel_faulty = (fault_bits & ACCEL_FAULTS) != 0
     poses, platform = np.empty((n, 7)), np.empty((n, 7))
     covariances = np.empty((n, 6, 6))
