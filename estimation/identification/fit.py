@@ -1,0 +1,180 @@
+"""Maximum-likelihood (prediction-error) fit of the strut model's parameters.
+
+The fitted parameters are those of :class:`~estimation.filters.StrutModelSpec`
+that the data can inform (:data:`FITTED`); the encoder variance comes from
+its resolution and the nut damping and bias random walk stay as given. The
+search runs in log-parameters inside bounds (every parameter is a positive
+scale), maximising the steady-state innovation log-likelihood
+(:mod:`estimation.identification.likelihood`):
+
+1. a scan of the mode frequency over the band the sample rate can resolve,
+   the other parameters at their start values, plus the frequency-response
+   guess, so the local search starts on the right hill;
+2. L-BFGS-B from the best start (finite-difference gradients);
+3. the curvature at the optimum: a forward-difference Hessian of the
+   log-likelihood in log-parameters, whose inverse gives each parameter's
+   std (Cramér–Rao; optimistic when the noise is not white).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy.optimize import minimize
+
+from estimation.errors import EstimationError
+from estimation.filters.models import StrutModelSpec
+from estimation.identification.likelihood import innovation_log_likelihood
+
+__all__ = ["FITTED", "FitResult", "fit_spec", "parameter_bounds"]
+
+#: StrutModelSpec fields the likelihood fit estimates.
+FITTED = ("mode_frequency_hz", "mode_damping", "q_jerk", "q_mode", "nut_std_m",
+          "nut_frequency_hz")
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """Outcome of :func:`fit_spec`.
+
+    Attributes
+    ----------
+    spec
+        The maximum-likelihood spec.
+    log_likelihood
+        Its log-likelihood (steady-state innovations, nats).
+    log_std
+        Std of each :data:`FITTED` parameter's natural log (inf where the
+        curvature says the data do not constrain it).
+    scan_hz, scan_ll
+        The frequency scan: ``(S,)`` frequencies [Hz] and log-likelihoods.
+    evaluations
+        Number of likelihood evaluations.
+    """
+
+    spec: StrutModelSpec
+    log_likelihood: float
+    log_std: Mapping[str, float]
+    scan_hz: np.ndarray
+    scan_ll: np.ndarray
+    evaluations: int
+
+
+def parameter_bounds(dt: float) -> dict[str, tuple[float, float]]:
+    """Search bounds of each :data:`FITTED` parameter (SI units) at sample period ``dt`` [s].
+
+    Wide enough for any strut a 1 kHz-class recording describes; the mode
+    and nut frequencies stop at 0.45 × the sample rate, where a sampled
+    record stops resolving them.
+    """
+    nyquist = 0.5 / dt
+    return {"mode_frequency_hz": (2.0, 0.9 * nyquist), "mode_damping": (0.002, 0.7),
+            "q_jerk": (1e-3, 1e7), "q_mode": (1e-12, 1e2),
+            "nut_std_m": (1e-9, 1e-3), "nut_frequency_hz": (5.0, 0.9 * nyquist)}
+
+
+#: Damping ratios of the start scan (light, moderate, heavy).
+SCAN_DAMPING = (0.005, 0.02, 0.08)
+
+
+class _Objective:
+    """Negative mean log-likelihood of log-parameters; counts its calls."""
+
+    def __init__(self, base: StrutModelSpec, dt: float, z: np.ndarray, skip: int) -> None:
+        self.base, self.dt, self.z, self.skip = base, dt, z, skip
+        self.calls = 0
+        self.n = z.shape[0] - skip
+
+    def spec(self, theta: np.ndarray) -> StrutModelSpec:
+        return replace(self.base, **{k: float(np.exp(v)) for k, v in zip(FITTED, theta, strict=True)})
+
+    def log_likelihood(self, theta: np.ndarray) -> float:
+        self.calls += 1
+        try:
+            return innovation_log_likelihood(self.spec(theta), self.dt, self.z, skip=self.skip)
+        except (EstimationError, np.linalg.LinAlgError, ValueError):
+            return -np.inf
+
+    def __call__(self, theta: np.ndarray) -> float:
+        ll = self.log_likelihood(theta)
+        return -ll / self.n if np.isfinite(ll) else 1e30
+
+
+def _theta(spec: StrutModelSpec, bounds: dict[str, tuple[float, float]]) -> np.ndarray:
+    return np.array([np.log(np.clip(getattr(spec, k), *bounds[k])) for k in FITTED])
+
+
+def _hessian(fun: _Objective, theta: np.ndarray, f0: float, h: float) -> np.ndarray:
+    # Forward differences: n(n+1)/2 + n evaluations instead of 2n² for central ones.
+    n = theta.size
+    step = np.eye(n) * h
+    f_i = np.array([fun(theta + step[i]) for i in range(n)])
+    H = np.empty((n, n))
+    for i in range(n):
+        for j in range(i, n):
+            H[i, j] = H[j, i] = (fun(theta + step[i] + step[j]) - f_i[i] - f_i[j] + f0) / h**2
+    return H * fun.n
+
+
+def fit_spec(start: StrutModelSpec, dt: float, z: np.ndarray, *,
+             frequency_guesses: tuple[float, ...] = (), skip: int = 50,
+             n_scan: int = 24, max_evaluations: int = 400) -> FitResult:
+    """Fit :data:`FITTED` of ``start`` to ``z`` ``(N, 2)`` = ``[encoder - encoder[0], accel - bias]``.
+
+    Parameters
+    ----------
+    start
+        Start values (the fields not fitted are kept).
+    dt
+        Sample period [s].
+    frequency_guesses
+        Extra mode-frequency starts [Hz] (e.g. the frequency-response peak).
+    skip
+        Samples left out of the likelihood while the filter settles.
+    n_scan
+        Points of the log-spaced frequency scan.
+    max_evaluations
+        Cap on the likelihood evaluations of the local search.
+    """
+    bounds = parameter_bounds(dt)
+    fun = _Objective(start, dt, z, skip)
+    theta0 = _theta(start, bounds)
+    lo_f, hi_f = bounds["mode_frequency_hz"]
+    scan_hz = np.geomspace(max(lo_f, 5.0), hi_f, n_scan)
+    candidates = np.concatenate([scan_hz, np.asarray(frequency_guesses, dtype=float)])
+    scan = np.full((candidates.size, len(SCAN_DAMPING)), -np.inf)
+    for i, f in enumerate(candidates):
+        for j, zeta in enumerate(SCAN_DAMPING):
+            theta = theta0.copy()
+            theta[0], theta[1] = np.log(np.clip(f, lo_f, hi_f)), np.log(zeta)
+            scan[i, j] = fun.log_likelihood(theta)
+    if not np.isfinite(scan).any():
+        raise EstimationError("identification: no mode frequency in "
+                              f"[{scan_hz[0]:.3g}, {hi_f:.3g}] Hz gives a finite likelihood")
+    i, j = np.unravel_index(int(np.argmax(scan)), scan.shape)
+    theta0[0] = np.log(np.clip(candidates[i], lo_f, hi_f))
+    theta0[1] = np.log(SCAN_DAMPING[j])
+    scan_ll = scan.max(axis=1)
+    box = [(np.log(bounds[k][0]), np.log(bounds[k][1])) for k in FITTED]
+    res = minimize(fun, theta0, method="L-BFGS-B", bounds=box,
+                   options={"maxfun": max_evaluations, "eps": 1e-5, "ftol": 1e-10})
+    theta = np.clip(res.x, [b[0] for b in box], [b[1] for b in box])
+    f0 = fun(theta)
+    H = _hessian(fun, theta, f0, 1e-3)
+    log_std = dict(zip(FITTED, _std_from_hessian(H), strict=True))
+    return FitResult(spec=fun.spec(theta), log_likelihood=-f0 * fun.n, log_std=log_std,
+                     scan_hz=candidates, scan_ll=scan_ll, evaluations=fun.calls)
+
+
+def _std_from_hessian(H: np.ndarray) -> np.ndarray:
+    # A flat or indefinite direction has no finite std: report inf rather than
+    # a number the curvature does not support.
+    H = 0.5 * (H + H.T)
+    vals, vecs = np.linalg.eigh(H)
+    ok = vals > 1e-9 * max(np.abs(vals).max(), 1e-300)
+    inv_vals = np.where(ok, 1.0 / np.where(ok, vals, 1.0), np.inf)
+    var = np.einsum("ik,k,ik->i", vecs, inv_vals, vecs, optimize=False)
+    flat = (np.abs(vecs[:, ~ok]) > 1e-3).any(axis=1)
+    return np.where(flat, np.inf, np.sqrt(np.abs(np.where(np.isfinite(var), var, np.inf))))

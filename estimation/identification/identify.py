@@ -1,0 +1,310 @@
+"""Identify one strut's filter model from its own recording.
+
+:func:`identify_strut` chains the steps of this package: checks of the
+recording; bias and accelerometer noise from the first rest; the measured
+frequency response and its peak (:mod:`~estimation.identification.frequency`);
+the likelihood fit started from a frequency scan and that peak
+(:mod:`~estimation.identification.fit`); a consistency step that widens the
+accelerometer variance until the in-motion NIS is 1; the excitation test;
+the scale factor. What the data cannot tell keeps the conservative prior of
+:func:`conservative_spec`, and says so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from estimation.correction.rests import detect_rests
+from estimation.errors import DataError, EstimationError
+from estimation.filters.models import StrutModelSpec
+from estimation.identification.accel_terms import rest_noise, scale_factor
+from estimation.identification.fit import FITTED, fit_spec, parameter_bounds
+from estimation.identification.frequency import (
+    FrequencyResponse,
+    encoder_acceleration,
+    measure_frf,
+    mode_guess,
+    transmissibility,
+)
+from estimation.identification.likelihood import innovation_log_likelihood, steady_innovations
+from estimation.identification.result import ParameterEstimate, StrutIdentification
+from estimation.sensors.validation import as_time, sample_period
+
+__all__ = ["clipped_samples", "conservative_spec", "identify_strut"]
+
+#: Shortest recording identification accepts [s].
+MIN_DURATION_S = 1.0
+#: Relative std of the mode frequency above which the mode counts as not identified.
+MAX_FREQUENCY_REL_STD = 0.1
+#: Log-likelihood gain [nats per moving sample] the mode must bring over a rigid strut.
+MIN_GAIN_PER_SAMPLE = 0.01
+#: Floor of the conservative accelerometer variance [(m/s²)²]: (10 m/s²)², about (1 g)².
+CONSERVATIVE_R_ACCEL = 100.0
+#: Consecutive samples at the recording's extreme value that mark a clipped sensor.
+CLIP_RUN = 3
+
+
+def clipped_samples(accel_m_s2: np.ndarray) -> int:
+    """Number of samples of ``accel_m_s2`` ``(N,)`` in runs of ``CLIP_RUN`` or more
+    equal values at its maximum or minimum: the sensor held at a rail."""
+    count = 0
+    for rail in (np.max(accel_m_s2), np.min(accel_m_s2)):
+        at = np.concatenate([[0], (accel_m_s2 == rail).astype(np.int8), [0]])
+        edges = np.flatnonzero(np.diff(at))
+        runs = edges[1::2] - edges[::2]
+        count += int(runs[runs >= CLIP_RUN].sum())
+    return count
+
+
+def conservative_spec(*, r_encoder: float, r_accel: float | None = None) -> StrutModelSpec:
+    """The model to run when no model of the strut is known yet.
+
+    A rigid strut (mode at 1 kHz, damping 0.7: above what a 1 kHz-class
+    recording resolves, critically damped) predicts no deflection from the
+    encoder's motion, so a wrong mode cannot be imposed on the estimate; the
+    accelerometer is de-weighted (variance ``max(1e4 · r_accel, 100)`` (m/s²)²,
+    i.e. at least 10 m/s², about 1 g, of std: larger than the motion signals
+    of a strut, so its innovations never reach the filter's NIS gate and it
+    can only nudge the estimate); the nut
+    offset's prior std is one encoder std and the jerk density is high
+    (1e4 (m/s³)²/Hz), so the motor side follows the encoder without lag and no
+    encoder sample is gated. The estimate is then the encoder's, within its own
+    noise, whatever the strut's true mode.
+
+    Parameters
+    ----------
+    r_encoder
+        Encoder variance [m²] (``resolution² / 12``).
+    r_accel
+        The accelerometer's white-noise variance [(m/s²)²], if known.
+    """
+    if not (np.isfinite(r_encoder) and r_encoder > 0):
+        raise DataError(f"r_encoder: {r_encoder!r}; expected a variance > 0 m²")
+    r_acc = CONSERVATIVE_R_ACCEL if r_accel is None else max(1e4 * float(r_accel),
+                                                             CONSERVATIVE_R_ACCEL)
+    return StrutModelSpec(mode_frequency_hz=1000.0, mode_damping=0.7, q_jerk=1e4,
+                          nut_std_m=float(np.sqrt(r_encoder)), q_mode=0.0, r_encoder=r_encoder,
+                          r_accel=r_acc)
+
+
+def _checked(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike
+             ) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+    t = as_time(t, min_samples=10)
+    dt = sample_period(t)
+    enc = np.asarray(encoder_m, dtype=float)
+    acc = np.asarray(accel_m_s2, dtype=float)
+    duration = t[-1] - t[0] + dt
+    if duration < MIN_DURATION_S:
+        raise DataError(f"t: recording of {duration:.3g} s; expected >= {MIN_DURATION_S} s "
+                        "for identification")
+    for name, arr in (("encoder_m", enc), ("accel_m_s2", acc)):
+        if arr.shape != t.shape:
+            raise DataError(f"{name}: shape {arr.shape}; expected {t.shape} like t")
+        bad = ~np.isfinite(arr)
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise DataError(f"{name}[{k}]: {arr[k]} ({int(bad.sum())} non-finite samples: "
+                            "missing or saturated); expected a complete recording, cut it to "
+                            "a stretch without them")
+    if np.ptp(acc) == 0.0:
+        raise DataError(f"accel_m_s2: constant {acc[0]!r} m/s² over the whole recording; "
+                        "expected a live sensor (stuck or saturated?)")
+    return t, dt, enc, acc
+
+
+def _resolution_variance(enc: np.ndarray) -> float:
+    steps = np.abs(np.diff(enc))
+    steps = steps[steps > 1e-12]
+    if steps.size == 0:
+        raise DataError("encoder_m: no change over the recording, so its resolution cannot be "
+                        "read from it; expected r_encoder to be passed")
+    return float(np.min(steps)) ** 2 / 12
+
+
+def _mean_nis(spec: StrutModelSpec, dt: float, z: np.ndarray, moving: np.ndarray,
+              skip: int) -> tuple[float, float]:
+    try:
+        inn = steady_innovations(spec, dt, z)
+    except EstimationError:
+        return np.nan, np.nan
+    nis = inn.e[:, 1] ** 2 / inn.S[1, 1]
+    sel = moving.copy()
+    sel[:skip] = False
+    return float(np.mean(nis[sel])), float(np.mean(nis[sel] > 9.0))
+
+
+def _not_identified(reason: str, spec: StrutModelSpec, extra: dict[str, ParameterEstimate],
+                    frf: FrequencyResponse, dt: float, n: int, nis: float) -> StrutIdentification:
+    params = {k: ParameterEstimate(float(getattr(spec, k)), np.inf, False, reason)
+              for k in FITTED}
+    params["r_encoder"] = extra.pop("r_encoder")
+    params["r_accel"] = ParameterEstimate(spec.r_accel, np.inf, False,
+                                          "conservative: accelerometer de-weighted")
+    params.update(extra)
+    message = (f"not identified: {reason}; running the conservative model (rigid strut, "
+               "accelerometer de-weighted), which follows the encoder")
+    return StrutIdentification(spec=spec, parameters=params, excited=False, message=message,
+                               frf=frf, nis_before=nis, nis_after=nis, dt=dt, n_samples=n)
+
+
+def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
+                   r_encoder: float | None = None,
+                   prior: StrutModelSpec | None = None) -> StrutIdentification:
+    """Identify one strut's :class:`StrutModelSpec` from a recording.
+
+    Parameters
+    ----------
+    t
+        ``(N,)`` sample times [s], uniform, at least 1 s, starting with a rest
+        of at least 0.2 s (bias and accelerometer noise).
+    encoder_m
+        ``(N,)`` encoder-derived strut length [m].
+    accel_m_s2
+        ``(N,)`` accelerometer along the strut [m/s²], gravity and
+        centripetal terms already removed by the caller.
+    r_encoder
+        Encoder variance [m²]; default ``step² / 12`` with the smallest
+        encoder step seen in the recording (its count).
+    prior
+        Start values of the fit and the "before" model of the NIS figures;
+        default the conservative spec.
+
+    Returns
+    -------
+    StrutIdentification
+        ``excited=False`` (and the conservative spec) when the motion does
+        not excite the mode.
+
+    Raises
+    ------
+    DataError
+        Shorter than 1 s, non-uniform time, NaN/inf (missing or saturated)
+        samples, a constant accelerometer, no rest at the start.
+    """
+    t, dt, enc, acc = _checked(t, encoder_m, accel_m_s2)
+    n = t.size
+    r_enc = _resolution_variance(enc) if r_encoder is None else float(r_encoder)
+    if not (np.isfinite(r_enc) and r_enc > 0):
+        raise DataError(f"r_encoder: {r_encoder!r}; expected a variance > 0 m²")
+    rests = detect_rests(t, enc)
+    if rests.intervals.shape[0] == 0 or rests.intervals[0, 0] != 0:
+        raise DataError("encoder_m: no rest of at least 0.2 s at the start; expected the strut "
+                        "to stand still first (bias and accelerometer noise come from it)")
+    first = slice(0, int(rests.intervals[0, 1]))
+    bias, r_acc, r_acc_std = rest_noise(acc[first])
+    extra = {"bias_m_s2": bias,
+             "r_encoder": ParameterEstimate(r_enc, 0.0, r_encoder is None,
+                                            "from the encoder step" if r_encoder is None
+                                            else "given")}
+    conservative = conservative_spec(r_encoder=r_enc, r_accel=r_acc)
+    before = conservative if prior is None else replace(prior, r_encoder=r_enc)
+    z = np.stack([enc - enc[0], acc - bias.value], axis=-1)
+    moving = ~rests.mask
+    skip = min(50, n // 10)
+    acc_enc = encoder_acceleration(enc, dt)
+    freq, H, coh = measure_frf(acc_enc, acc, dt, segment_s=min(1.0, 0.5 * n * dt))
+    band = freq <= 0.45 / dt
+    freq, H, coh = freq[band], H[band], coh[band]
+    nis_before = _mean_nis(before, dt, z, moving, skip)[0] if moving.sum() > skip else np.nan
+    travel = float(np.ptp(enc))
+    if moving.sum() * dt < 0.2 or travel < 20 * np.sqrt(12 * r_enc):
+        extra["scale_factor"] = ParameterEstimate(1.0, np.inf, False, "no motion")
+        frf = FrequencyResponse(freq, H, coh, transmissibility(freq, conservative.mode_frequency_hz,
+                                                                conservative.mode_damping))
+        return _not_identified(f"no motion (travel {travel * 1e6:.3g} um)", conservative, extra,
+                               frf, dt, n, nis_before)
+    n_clipped = clipped_samples(acc)
+    if n_clipped:
+        extra["scale_factor"] = ParameterEstimate(1.0, np.inf, False, "accelerometer saturated")
+        frf = FrequencyResponse(freq, H, coh, transmissibility(freq, conservative.mode_frequency_hz,
+                                                                conservative.mode_damping))
+        return _not_identified(f"accelerometer saturated ({n_clipped} samples held at "
+                               f"{np.min(acc):.4g} or {np.max(acc):.4g} m/s²)", conservative,
+                               extra, frf, dt, n, nis_before)
+    bounds = parameter_bounds(dt)
+    guess = mode_guess(freq, H, coh, band_hz=(5.0, bounds["mode_frequency_hz"][1]))
+    start = replace(before, r_accel=r_acc, r_encoder=r_enc) if prior is not None else replace(
+        StrutModelSpec(), **_data_start(acc_enc, dt, r_acc, r_enc))
+    try:
+        fit = fit_spec(start, dt, z, frequency_guesses=(guess.frequency_hz,), skip=skip)
+    except EstimationError as exc:
+        extra["scale_factor"] = ParameterEstimate(1.0, np.inf, False, "fit failed")
+        frf = FrequencyResponse(freq, H, coh, transmissibility(freq, conservative.mode_frequency_hz,
+                                                                conservative.mode_damping))
+        return _not_identified(f"likelihood fit failed ({exc})", conservative, extra, frf, dt, n,
+                               nis_before)
+    spec = _consistent(fit.spec, dt, z, moving, skip)
+    rigid = replace(spec, mode_frequency_hz=conservative.mode_frequency_hz,
+                    mode_damping=conservative.mode_damping)
+    gain = (_log_likelihood(spec, dt, z, skip) - _log_likelihood(rigid, dt, z, skip))
+    f_rel = fit.log_std["mode_frequency_hz"]
+    lo, hi = bounds["mode_frequency_hz"]
+    excited = bool(gain > MIN_GAIN_PER_SAMPLE * moving.sum() and f_rel < MAX_FREQUENCY_REL_STD
+                   and lo * 1.02 < spec.mode_frequency_hz < hi / 1.02)
+    extra["scale_factor"] = scale_factor(acc_enc, acc - bias.value, moving, dt,
+                                         mode_frequency_hz=spec.mode_frequency_hz)
+    fitted = transmissibility(freq, spec.mode_frequency_hz, spec.mode_damping)
+    frf = FrequencyResponse(freq, H, coh, fitted)
+    if not excited:
+        reason = (f"mode not excited (likelihood gain {gain / max(moving.sum(), 1):.3g} nats per "
+                  f"moving sample, frequency rel. std {f_rel:.2g}, best {spec.mode_frequency_hz:.3g}"
+                  " Hz)")
+        return _not_identified(reason, conservative, extra, frf, dt, n, nis_before)
+    params: dict[str, ParameterEstimate] = {}
+    for k in FITTED:
+        value = float(getattr(spec, k))
+        std = value * float(np.expm1(fit.log_std[k])) if np.isfinite(fit.log_std[k]) else np.inf
+        at_bound = not (bounds[k][0] * 1.02 < value < bounds[k][1] / 1.02)
+        ok = np.isfinite(std) and not at_bound
+        note = "likelihood fit" + (", at a search bound" if at_bound else "") + (
+            "" if np.isfinite(std) else ", flat likelihood")
+        params[k] = ParameterEstimate(value, std, bool(ok), note)
+    params["r_encoder"] = extra.pop("r_encoder")
+    widened = spec.r_accel / r_acc
+    params["r_accel"] = ParameterEstimate(spec.r_accel, r_acc_std * widened, True,
+                                          "first-rest variance" + (
+                                              f" x {widened:.3g} for in-motion NIS 1"
+                                              if widened > 1.0 else ""))
+    params.update(extra)
+    nis_after = _mean_nis(spec, dt, z, moving, skip)[0]
+    p = params["mode_frequency_hz"]
+    zeta = params["mode_damping"]
+    message = (f"mode {p.value:.4g} Hz +- {p.std:.2g}, damping {zeta.value:.3g} +- {zeta.std:.2g}"
+               f" from {n * dt:.3g} s; accel NIS in motion {nis_before:.3g} -> {nis_after:.3g}"
+               f"; FRF coherence at the peak {guess.coherence:.2f}")
+    return StrutIdentification(spec=spec, parameters=params, excited=True, message=message,
+                               frf=frf, nis_before=nis_before, nis_after=nis_after, dt=dt,
+                               n_samples=n)
+
+
+def _data_start(acc_enc: np.ndarray, dt: float, r_acc: float, r_enc: float) -> dict[str, float]:
+    # Start values read off the recording: the jerk density of the encoder's
+    # motion, the accelerometer noise as an unmodelled-force density, a nut
+    # offset of a few encoder counts; the scan then places the mode.
+    jerk = np.diff(acc_enc) / dt
+    return {"q_jerk": float(max(np.mean(jerk * jerk) * dt, 1e-2)), "q_mode": r_acc * dt,
+            "r_accel": r_acc, "r_encoder": r_enc, "nut_std_m": float(10 * np.sqrt(12 * r_enc)),
+            "nut_frequency_hz": 0.1 / dt}
+
+
+def _log_likelihood(spec: StrutModelSpec, dt: float, z: np.ndarray, skip: int) -> float:
+    try:
+        return innovation_log_likelihood(spec, dt, z, skip=skip)
+    except EstimationError:
+        return -np.inf
+
+
+def _consistent(spec: StrutModelSpec, dt: float, z: np.ndarray, moving: np.ndarray,
+                skip: int) -> StrutModelSpec:
+    # The rest variance is the sensor's noise alone; in motion the model's
+    # misfit adds to it. Widen r_accel until the in-motion NIS is 1, so the
+    # filter's NIS gate does not reject what the model cannot explain.
+    for _ in range(8):
+        mean, _ = _mean_nis(spec, dt, z, moving, skip)
+        if not mean > 1.05:
+            break
+        spec = replace(spec, r_accel=spec.r_accel * mean)
+    return spec
