@@ -33,6 +33,14 @@ from estimation.filters import (
     strut_model,
     tune,
 )
+from estimation.identification import (
+    ParameterEstimate,
+    StrutIdentification,
+    conservative_spec,
+    format_identification,
+    identify_strut,
+    plot_identification,
+)
 from estimation.sensors import AccelerometerSpec, EncoderSpec, simulate_accelerometer, simulate_encoder
 
 __all__ = [
@@ -44,20 +52,26 @@ __all__ = [
     "FusedStrut",
     "HexapodError",
     "NisGate",
+    "ParameterEstimate",
     "StateSpaceModel",
     "StrutFilter",
+    "StrutIdentification",
     "StrutModelSpec",
     "chi2_interval",
     "chi2_upper",
+    "conservative_spec",
     "correct_acceleration",
     "design_lowpass_fir",
     "detect_rests",
+    "format_identification",
     "fraction_outside",
     "fuse_strut",
+    "identify_strut",
     "innovation_whiteness",
     "nees",
     "nis",
     "paper_model",
+    "plot_identification",
     "reconstruct_velocity",
     "rts_smooth",
     "run_filter",

@@ -14,6 +14,14 @@ scale), maximising the steady-state innovation log-likelihood
 3. the curvature at the optimum: a forward-difference Hessian of the
    log-likelihood in log-parameters, whose inverse gives each parameter's
    std (Cramér–Rao; optimistic when the noise is not white).
+
+The nut offset and the mode are both second-order processes between the
+encoder and the accelerometer, and a heavily damped mode is as well told by
+a nut process of corner near it (damping 0.4) plus a spurious light mode
+elsewhere. The nut's corner is therefore searched as a ratio ``>= 1`` to the
+mode frequency: the nut process stands for the screw's lead error and play,
+a stiff, broadband offset, and the mode for the first structural resonance.
+Its std (in the ratio's log) is reported for the corner.
 """
 
 from __future__ import annotations
@@ -75,8 +83,8 @@ def parameter_bounds(dt: float) -> dict[str, tuple[float, float]]:
             "nut_std_m": (1e-9, 1e-3), "nut_frequency_hz": (5.0, 0.9 * nyquist)}
 
 
-#: Damping ratios of the start scan (light, moderate, heavy).
-SCAN_DAMPING = (0.005, 0.02, 0.08)
+#: Damping ratios of the start scan (light, heavy).
+SCAN_DAMPING = (0.005, 0.04)
 
 
 class _Objective:
@@ -86,9 +94,10 @@ class _Objective:
         self.base, self.dt, self.z, self.skip = base, dt, z, skip
         self.calls = 0
         self.n = z.shape[0] - skip
+        self.nut_max_hz = parameter_bounds(dt)["nut_frequency_hz"][1]
 
     def spec(self, theta: np.ndarray) -> StrutModelSpec:
-        return replace(self.base, **{k: float(np.exp(v)) for k, v in zip(FITTED, theta, strict=True)})
+        return replace(self.base, **_values(theta, self.nut_max_hz))
 
     def log_likelihood(self, theta: np.ndarray) -> float:
         self.calls += 1
@@ -102,8 +111,19 @@ class _Objective:
         return -ll / self.n if np.isfinite(ll) else 1e30
 
 
+def _values(theta: np.ndarray, nut_max_hz: float) -> dict[str, float]:
+    values = {k: float(np.exp(v)) for k, v in zip(FITTED, theta, strict=True)}
+    # The nut's corner is searched as a ratio >= 1 to the mode (see the module notes).
+    values["nut_frequency_hz"] = min(values["mode_frequency_hz"] * values["nut_frequency_hz"],
+                                     nut_max_hz)
+    return values
+
+
 def _theta(spec: StrutModelSpec, bounds: dict[str, tuple[float, float]]) -> np.ndarray:
-    return np.array([np.log(np.clip(getattr(spec, k), *bounds[k])) for k in FITTED])
+    theta = np.array([np.log(np.clip(getattr(spec, k), *bounds[k])) for k in FITTED])
+    theta[FITTED.index("nut_frequency_hz")] = max(
+        np.log(spec.nut_frequency_hz / spec.mode_frequency_hz), 0.0)
+    return theta
 
 
 def _hessian(fun: _Objective, theta: np.ndarray, f0: float, h: float) -> np.ndarray:
@@ -120,7 +140,7 @@ def _hessian(fun: _Objective, theta: np.ndarray, f0: float, h: float) -> np.ndar
 
 def fit_spec(start: StrutModelSpec, dt: float, z: np.ndarray, *,
              frequency_guesses: tuple[float, ...] = (), skip: int = 50,
-             n_scan: int = 24, max_evaluations: int = 400) -> FitResult:
+             n_scan: int = 16, max_evaluations: int = 300) -> FitResult:
     """Fit :data:`FITTED` of ``start`` to ``z`` ``(N, 2)`` = ``[encoder - encoder[0], accel - bias]``.
 
     Parameters
@@ -158,23 +178,36 @@ def fit_spec(start: StrutModelSpec, dt: float, z: np.ndarray, *,
     theta0[1] = np.log(SCAN_DAMPING[j])
     scan_ll = scan.max(axis=1)
     box = [(np.log(bounds[k][0]), np.log(bounds[k][1])) for k in FITTED]
+    box[FITTED.index("nut_frequency_hz")] = (0.0, np.log(bounds["nut_frequency_hz"][1] / lo_f))
     res = minimize(fun, theta0, method="L-BFGS-B", bounds=box,
-                   options={"maxfun": max_evaluations, "eps": 1e-5, "ftol": 1e-10})
+                   options={"maxfun": max_evaluations, "eps": 1e-5, "ftol": 1e-8})
     theta = np.clip(res.x, [b[0] for b in box], [b[1] for b in box])
     f0 = fun(theta)
     H = _hessian(fun, theta, f0, 1e-3)
-    log_std = dict(zip(FITTED, _std_from_hessian(H), strict=True))
+    lo, hi = np.array(box).T
+    at_bound = (theta - lo < 0.02) | (hi - theta < 0.02)
+    log_std = dict(zip(FITTED, _std_from_hessian(H, at_bound), strict=True))
     return FitResult(spec=fun.spec(theta), log_likelihood=-f0 * fun.n, log_std=log_std,
                      scan_hz=candidates, scan_ll=scan_ll, evaluations=fun.calls)
 
 
-def _std_from_hessian(H: np.ndarray) -> np.ndarray:
-    # A flat or indefinite direction has no finite std: report inf rather than
-    # a number the curvature does not support.
+def _std_from_hessian(H: np.ndarray, fixed: np.ndarray) -> np.ndarray:
+    """Std of each log-parameter from the Hessian ``H`` of the negative log-likelihood.
+
+    Parameters at a search bound (``fixed``) or without curvature are held
+    fixed and get ``inf``; the others get the marginal std of the inverse of
+    their block, or, if that block is not positive definite (a ridge), the
+    conditional ``1 / sqrt(H_ii)``, which is optimistic.
+    """
     H = 0.5 * (H + H.T)
-    vals, vecs = np.linalg.eigh(H)
-    ok = vals > 1e-9 * max(np.abs(vals).max(), 1e-300)
-    inv_vals = np.where(ok, 1.0 / np.where(ok, vals, 1.0), np.inf)
-    var = np.einsum("ik,k,ik->i", vecs, inv_vals, vecs, optimize=False)
-    flat = (np.abs(vecs[:, ~ok]) > 1e-3).any(axis=1)
-    return np.where(flat, np.inf, np.sqrt(np.abs(np.where(np.isfinite(var), var, np.inf))))
+    diag = np.diagonal(H)
+    free = ~fixed & (diag > 1e-9 * max(float(np.abs(diag).max()), 1e-300))
+    std = np.full(diag.shape, np.inf)
+    if not free.any():
+        return std
+    block = H[np.ix_(free, free)]
+    if np.all(np.linalg.eigvalsh(block) > 0):
+        std[free] = np.sqrt(np.diagonal(np.linalg.inv(block)))
+    else:
+        std[free] = 1.0 / np.sqrt(diag[free])
+    return std
