@@ -101,5 +101,5 @@ def test_bad_recordings_raise_data_error() -> None:
         identify_strut(t, enc, np.full(t.shape, 19.6))
     with pytest.raises(DataError, match="encoder_m: shape"):
         identify_strut(t, enc[:-1], acc)
-    with pytest.raises(DataError, match="no rest of at least 0.2 s at the start"):
+    with pytest.raises(DataError, match=r"no rest of at least 0\.2 s at the start"):
         identify_strut(t[1000:], enc[1000:], acc[1000:])

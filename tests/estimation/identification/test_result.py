@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import tomllib
-
 import numpy as np
 import pytest
 import tomli_w
+import tomllib
 
 from estimation.errors import ConfigError
 from estimation.filters import StrutModelSpec
