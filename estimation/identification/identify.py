@@ -41,6 +41,10 @@ MIN_DURATION_S = 1.0
 MAX_FREQUENCY_REL_STD = 0.1
 #: Log-likelihood gain [nats per moving sample] the mode must bring over a rigid strut.
 MIN_GAIN_PER_SAMPLE = 0.01
+#: NIS gate of the filter the model is made for (χ², 1 dof, 99.73 %: ``fuse_strut``'s default).
+GATE_NIS = 9.0
+#: Fraction of moving samples allowed beyond :data:`GATE_NIS` after the consistency step.
+GATE_TAIL = 0.003
 #: Floor of the conservative accelerometer variance [(m/s²)²]: (10 m/s²)², about (1 g)².
 CONSERVATIVE_R_ACCEL = 100.0
 #: Consecutive samples at the recording's extreme value that mark a clipped sensor.
@@ -133,7 +137,7 @@ def _mean_nis(spec: StrutModelSpec, dt: float, z: np.ndarray, moving: np.ndarray
     nis = inn.e[:, 1] ** 2 / inn.S[1, 1]
     sel = moving.copy()
     sel[:skip] = False
-    return float(np.mean(nis[sel])), float(np.mean(nis[sel] > 9.0))
+    return float(np.mean(nis[sel])), float(np.mean(nis[sel] > GATE_NIS))
 
 
 def _not_identified(reason: str, spec: StrutModelSpec, extra: dict[str, ParameterEstimate],
@@ -266,7 +270,7 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
     widened = spec.r_accel / r_acc
     params["r_accel"] = ParameterEstimate(spec.r_accel, r_acc_std * widened, True,
                                           "first-rest variance" + (
-                                              f" x {widened:.3g} for in-motion NIS 1"
+                                              f" x {widened:.3g} for in-motion consistency"
                                               if widened > 1.0 else ""))
     params.update(extra)
     nis_after = _mean_nis(spec, dt, z, moving, skip)[0]
@@ -299,12 +303,30 @@ def _log_likelihood(spec: StrutModelSpec, dt: float, z: np.ndarray, skip: int) -
 
 def _consistent(spec: StrutModelSpec, dt: float, z: np.ndarray, moving: np.ndarray,
                 skip: int) -> StrutModelSpec:
-    # The rest variance is the sensor's noise alone; in motion the model's
-    # misfit adds to it. Widen r_accel until the in-motion NIS is 1, so the
-    # filter's NIS gate does not reject what the model cannot explain.
-    for _ in range(8):
-        mean, _ = _mean_nis(spec, dt, z, moving, skip)
-        if not mean > 1.05:
+    """Widen the accelerometer variance and the jerk density until the model is
+    consistent in motion: mean accelerometer NIS at most 1 and, on each channel,
+    no more than :data:`GATE_TAIL` of the moving samples beyond the NIS gate.
+
+    The rest variance is the sensor's noise alone; in motion the model's misfit
+    adds to it, with heavier tails than a Gaussian. A filter whose gate rejects
+    those samples loses the strut and does not recover, so the model is made to
+    expect them instead: the accelerometer is trusted less, never more.
+    """
+    sel = moving.copy()
+    sel[:skip] = False
+    if not sel.any():
+        return spec
+    for _ in range(12):
+        try:
+            inn = steady_innovations(spec, dt, z)
+        except EstimationError:
             break
-        spec = replace(spec, r_accel=spec.r_accel * mean)
+        nis = inn.e[sel] ** 2 / np.diagonal(inn.S)
+        tail = np.quantile(nis, 1.0 - GATE_TAIL, axis=0) / GATE_NIS
+        widen_acc = max(float(np.mean(nis[:, 1])), float(tail[1]))
+        widen_jerk = float(tail[0])
+        if widen_acc <= 1.05 and widen_jerk <= 1.05:
+            break
+        spec = replace(spec, r_accel=spec.r_accel * max(widen_acc, 1.0) ** 2,
+                       q_jerk=spec.q_jerk * max(widen_jerk, 1.0) ** 3)
     return spec
