@@ -29,7 +29,7 @@ from benchmarks._results import write_results
 from estimation.filters.models import StrutModelSpec
 from estimation.filters.strut_filter import fuse_strut
 from estimation.identification import conservative_spec, identify_strut
-from hexapod.twin.strut_bed import StrutBedSpec, simulate_strut_bed
+from hexapod.twin.strut_bed import MoveSpec, StrutBedSpec, simulate_strut_bed
 
 #: Ranges the test struts are drawn from (log-uniform), far from the 27 Hz default.
 MODE_RANGE_HZ = (20.0, 150.0)
@@ -99,7 +99,21 @@ def single_strut(seeds: range | list[int]) -> dict:
     return {"summary": summary, "rows": rows}
 
 
-def _markdown(single: dict) -> str:
+def timing_10s(seeds: range | list[int]) -> dict[str, float]:
+    """Identification time [s] of 10 s, 1 kHz recordings (2 s moves), one strut per seed."""
+    move = MoveSpec(move_duration_s=2.0, rest_between_s=2.0, rest_after_s=3.0)
+    times = []
+    for seed in seeds:
+        f, z = draw_strut(seed)
+        run = simulate_strut_bed(StrutBedSpec(mode_frequency_hz=f, mode_damping=z, move=move), seed)
+        start = time.perf_counter()
+        identify_strut(run.t, run.encoder, run.accel)
+        times.append(time.perf_counter() - start)
+    return {"struts": len(times), "median_s": float(np.median(times)), "max_s": float(np.max(times)),
+            "six_struts_s": 6 * float(np.median(times))}
+
+
+def _markdown(single: dict, timing: dict[str, float]) -> str:
     s = single["summary"]
     lines = [f"# Identification of one strut ({s['seeds']} seeded struts, mode 20-150 Hz, "
              "damping 0.01-0.08, log-uniform)", "",
@@ -118,8 +132,12 @@ def _markdown(single: dict) -> str:
         lines.append(f"| {label} | {s[key]['median']:.3f} | {s[key]['worst']:.3f} |")
     lines += ["", f"(a) within 10 % of (b): {s['within_10pct_of_true']} of {s['seeds']} seeds; "
               f"(a) <= 1.0x encoder: {s['not_above_encoder']} of {s['seeds']}.",
-              f"Identification time per strut (median, 4.5 s at 1 kHz, shared machine): "
-              f"{s['seconds_per_strut_median']:.2f} s.", "",
+              f"Identification time per strut (median, 4.5 s at 1 kHz): "
+              f"{s['seconds_per_strut_median']:.2f} s; 10 s at 1 kHz: median "
+              f"{timing['median_s']:.2f} s, worst {timing['max_s']:.2f} s over {timing['struts']} "
+              f"struts, so six struts take about {timing['six_struts_s']:.1f} s in series. "
+              "Measured on a shared 2-core machine with OPENBLAS_NUM_THREADS=1 (a threaded BLAS "
+              "spends more time waking threads than solving 8x8 problems).", "",
               "| seed | f true [Hz] | f id [Hz] | zeta true | zeta id | (a) | (b) | (c) | (d) | "
               "NIS before -> after | s |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in single["rows"]:
@@ -130,6 +148,8 @@ def _markdown(single: dict) -> str:
                      f"{r['true_damping']:.4f} | {zid} | {q['identified']:.3f} | "
                      f"{q['true_mode']:.3f} | {q['default']:.3f} | {q['conservative']:.3f} | "
                      f"{r['nis_before']:.3g} -> {r['nis_after']:.3g} | {r['seconds']:.2f} |")
+    lines += ["", "Not identified:", ""]
+    lines += [f"- seed {r['seed']}: {r['message']}" for r in single["rows"] if not r["excited"]]
     return "\n".join(lines)
 
 
@@ -138,8 +158,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, default=20)
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     single = single_strut(range(args.seeds))
-    markdown = _markdown(single)
-    path = write_results("identify", {"single_strut": single}, markdown)
+    timing = timing_10s(range(100, 105))
+    markdown = _markdown(single, timing)
+    path = write_results("identify", {"single_strut": single, "timing_10s": timing}, markdown)
     print(markdown)
     print(f"wrote {path}")
     return 0

@@ -45,6 +45,8 @@ MIN_GAIN_PER_SAMPLE = 0.01
 GATE_NIS = 9.0
 #: Fraction of moving samples allowed beyond :data:`GATE_NIS` after the consistency step.
 GATE_TAIL = 0.003
+#: Rest kept on each side of the motion in the likelihood window [s].
+WINDOW_PAD_S = 0.3
 #: Floor of the conservative accelerometer variance [(m/s²)²]: (10 m/s²)², about (1 g)².
 CONSERVATIVE_R_ACCEL = 100.0
 #: Consecutive samples at the recording's extreme value that mark a clipped sensor.
@@ -205,9 +207,8 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
                                             else "given")}
     conservative = conservative_spec(r_encoder=r_enc, r_accel=r_acc)
     before = conservative if prior is None else replace(prior, r_encoder=r_enc)
-    z = np.stack([enc - enc[0], acc - bias.value], axis=-1)
-    moving = ~rests.mask
-    skip = min(50, n // 10)
+    z, moving = _motion_window(enc, acc - bias.value, ~rests.mask, round(WINDOW_PAD_S / dt))
+    skip = min(50, z.shape[0] // 10)
     acc_enc = encoder_acceleration(enc, dt)
     freq, H, coh = measure_frf(acc_enc, acc, dt, segment_s=min(1.0, 0.5 * n * dt))
     band = freq <= 0.45 / dt
@@ -248,7 +249,7 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
     lo, hi = bounds["mode_frequency_hz"]
     excited = bool(gain > MIN_GAIN_PER_SAMPLE * moving.sum() and f_rel < MAX_FREQUENCY_REL_STD
                    and lo * 1.02 < spec.mode_frequency_hz < hi / 1.02)
-    extra["scale_factor"] = scale_factor(acc_enc, acc - bias.value, moving, dt,
+    extra["scale_factor"] = scale_factor(acc_enc, acc - bias.value, ~rests.mask, dt,
                                          mode_frequency_hz=spec.mode_frequency_hz)
     fitted = transmissibility(freq, spec.mode_frequency_hz, spec.mode_damping)
     frf = FrequencyResponse(freq, H, coh, fitted)
@@ -282,6 +283,21 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
     return StrutIdentification(spec=spec, parameters=params, excited=True, message=message,
                                frf=frf, nis_before=nis_before, nis_after=nis_after, dt=dt,
                                n_samples=n)
+
+
+def _motion_window(enc: np.ndarray, acc: np.ndarray, moving: np.ndarray, pad: int
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """``z = [encoder - encoder[start], accel - bias]`` ``(M, 2)`` and the moving mask ``(M,)``
+    over the motion with ``pad`` samples of rest on each side.
+
+    Long rests tell the likelihood little about the mode and cost as much as
+    motion; the window starts at rest, where the zero initial state holds.
+    """
+    idx = np.flatnonzero(moving)
+    if idx.size == 0:
+        return np.stack([enc - enc[0], acc], axis=-1), moving
+    lo, hi = max(int(idx[0]) - pad, 0), min(int(idx[-1]) + 1 + pad, enc.size)
+    return np.stack([enc[lo:hi] - enc[lo], acc[lo:hi]], axis=-1), moving[lo:hi]
 
 
 def _data_start(acc_enc: np.ndarray, dt: float, r_acc: float, r_enc: float) -> dict[str, float]:
