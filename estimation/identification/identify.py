@@ -12,7 +12,7 @@ the scale factor. What the data cannot tell keeps the conservative prior of
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import fields, replace
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -142,6 +142,15 @@ def _mean_nis(spec: StrutModelSpec, dt: float, z: np.ndarray, moving: np.ndarray
     return float(np.mean(nis[sel])), float(np.mean(nis[sel] > GATE_NIS))
 
 
+def _add_unfitted(spec: StrutModelSpec, params: dict[str, ParameterEstimate]) -> None:
+    # nut_damping and q_bias are not fitted: the recording cannot separate them
+    # from the fitted ones; they are listed so every spec field has an entry.
+    for f in fields(StrutModelSpec):
+        if f.name not in params:
+            params[f.name] = ParameterEstimate(float(getattr(spec, f.name)), np.inf, False,
+                                               "not fitted: kept at its start value")
+
+
 def _not_identified(reason: str, spec: StrutModelSpec, extra: dict[str, ParameterEstimate],
                     frf: FrequencyResponse, dt: float, n: int, nis: float) -> StrutIdentification:
     params = {k: ParameterEstimate(float(getattr(spec, k)), np.inf, False, reason)
@@ -150,6 +159,7 @@ def _not_identified(reason: str, spec: StrutModelSpec, extra: dict[str, Paramete
     params["r_accel"] = ParameterEstimate(spec.r_accel, np.inf, False,
                                           "conservative: accelerometer de-weighted")
     params.update(extra)
+    _add_unfitted(spec, params)
     message = (f"not identified: {reason}; running the conservative model (rigid strut, "
                "accelerometer de-weighted), which follows the encoder")
     return StrutIdentification(spec=spec, parameters=params, excited=False, message=message,
@@ -274,6 +284,7 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
                                               f" x {widened:.3g} for in-motion consistency"
                                               if widened > 1.0 else ""))
     params.update(extra)
+    _add_unfitted(spec, params)
     nis_after = _mean_nis(spec, dt, z, moving, skip)[0]
     p = params["mode_frequency_hz"]
     zeta = params["mode_damping"]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import fields
+
 import numpy as np
 import pytest
 
@@ -103,3 +105,11 @@ def test_bad_recordings_raise_data_error() -> None:
         identify_strut(t, enc[:-1], acc)
     with pytest.raises(DataError, match=r"no rest of at least 0\.2 s at the start"):
         identify_strut(t[1000:], enc[1000:], acc[1000:])
+
+
+def test_every_spec_field_has_an_estimate(strut55) -> None:
+    _, _, ident = strut55
+    names = {f.name for f in fields(StrutModelSpec)} | {"bias_m_s2", "scale_factor"}
+    assert set(ident.parameters) == names
+    for name in ("nut_damping", "q_bias"):
+        assert not ident.parameters[name].identified
