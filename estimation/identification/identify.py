@@ -275,7 +275,9 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
         at_bound = not (bounds[k][0] * 1.02 < value < bounds[k][1] / 1.02)
         ok = np.isfinite(std) and not at_bound
         note = "likelihood fit" + (", at a search bound" if at_bound else "") + (
-            "" if np.isfinite(std) else ", flat likelihood")
+            "" if np.isfinite(std) else ", flat likelihood") + (
+            f", x {value / getattr(fit.spec, k):.3g} for in-motion consistency"
+            if value > getattr(fit.spec, k) * 1.001 else "")
         params[k] = ParameterEstimate(value, std, bool(ok), note)
     params["r_encoder"] = extra.pop("r_encoder")
     widened = spec.r_accel / r_acc
