@@ -27,7 +27,7 @@ from scipy.signal import lfilter
 
 from estimation.errors import DataError, EstimationError
 from estimation.filters.models import StateSpaceModel, StrutModelSpec, strut_model
-from estimation.filters.steady_state import SteadyState, steady_state
+from estimation.filters.steady_state import SteadyState
 
 __all__ = ["Innovations", "innovation_log_likelihood", "steady_innovations"]
 
@@ -51,26 +51,53 @@ class Innovations:
     gain: SteadyState
 
 
+def _doubling(F: np.ndarray, H: np.ndarray, Q: np.ndarray, R: np.ndarray,
+              max_iter: int = 60) -> np.ndarray | None:
+    """Predicted covariance of the filter DARE by the structured doubling algorithm.
+
+    ``A₀ = Fᵀ``, ``G₀ = Hᵀ R⁻¹ H``, ``H₀ = Q``; each step squares the
+    closed loop, so a pole at ``1 - ε`` needs about ``log₂(1/ε)`` steps.
+    Only 8×8 solves and products: a threaded BLAS's triangular solves,
+    which scipy's DARE ends with, cost a thousand times more on such sizes.
+    Returns None when it does not converge.
+    """
+    n = F.shape[0]
+    eye = np.eye(n)
+    A, G, X = F.T.copy(), H.T @ np.linalg.solve(R, H), Q.copy()
+    for _ in range(max_iter):
+        W = eye + G @ X
+        WA = np.linalg.solve(W, A)
+        WG = np.linalg.solve(W, G)
+        X_next = X + A.T @ X @ WA
+        G = G + A @ WG @ A.T
+        A = A @ WA
+        done = np.max(np.abs(X_next - X)) <= 1e-13 * np.max(np.abs(X_next))
+        X = 0.5 * (X_next + X_next.T)
+        if not np.all(np.isfinite(X)):
+            return None
+        if done:
+            return X
+    return None
+
+
 def _scaled_steady_state(model: StateSpaceModel) -> SteadyState:
-    """:func:`steady_state` solved on states scaled by their one-step noise.
+    """The DARE solution of ``model`` (as :func:`steady_state`), solved on scaled states.
 
     Positions in metres next to accelerations in m/s² put fifteen decades
-    into one DARE, which the QZ reordering then refuses; scaled by
-    ``sqrt(diag Q)`` the same problem is well conditioned.
+    into one DARE; scaled by ``sqrt(diag Q)`` the problem is well conditioned.
+    The doubling algorithm solves it; scipy's QZ-based solver is the fallback.
     """
-    try:
-        return steady_state(model)
-    except EstimationError:
-        pass
     q = np.sqrt(np.diagonal(model.Q))
     s = np.where(q > 0, q, q.max() * 1e-6 + 1e-300)
     F = model.F / s[:, None] * s[None, :]
     Q = model.Q / s[:, None] / s[None, :]
     H = model.H * s[None, :]
-    try:
-        P_s = solve_discrete_are(F.T, H.T, Q, model.R)
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise EstimationError(f"model: no stabilising DARE solution ({exc})") from exc
+    P_s = _doubling(F, H, Q, model.R)
+    if P_s is None:
+        try:
+            P_s = solve_discrete_are(F.T, H.T, Q, model.R)
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            raise EstimationError(f"model: no stabilising DARE solution ({exc})") from exc
     P_prior = P_s * s[:, None] * s[None, :]
     S = model.H @ P_prior @ model.H.T + model.R
     K = np.linalg.solve(S, model.H @ P_prior).T
