@@ -7,12 +7,17 @@ import pytest
 
 from estimation.errors import DataError
 from estimation.filters import StrutModelSpec, log_likelihood, run_filter, steady_state, strut_model
-from estimation.identification import innovation_log_likelihood, steady_innovations
+from estimation.identification import (
+    conservative_spec,
+    innovation_log_likelihood,
+    steady_innovations,
+)
 
 
 @pytest.mark.parametrize("spec", [StrutModelSpec(),
                                   StrutModelSpec(mode_frequency_hz=120.0, mode_damping=0.01,
-                                                 r_accel=1e-3)])
+                                                 r_accel=1e-3),
+                                  conservative_spec(r_encoder=2e-14, r_accel=1e-4)])
 def test_innovations_match_the_kalman_filter_started_in_steady_state(spec: StrutModelSpec) -> None:
     rng = np.random.default_rng(3)
     dt = 1e-3
