@@ -22,6 +22,16 @@ elsewhere. The nut's corner is therefore searched as a ratio ``>= 1`` to the
 mode frequency: the nut process stands for the screw's lead error and play,
 a stiff, broadband offset, and the mode for the first structural resonance.
 Its std (in the ratio's log) is reported for the corner.
+
+What the fit returns is the model the filter predicts best with, which is
+not always the structure's: the damping comes out lighter than the
+structure's when the model lacks something the data hold (the benchmark's
+twin: about 0.005 for true dampings of 0.01-0.08, while the fused error stays
+within 10 % of the one with the true damping), and a mode above the
+accelerometer's own bandwidth, or one the motion barely reaches, is placed
+where the sensor and the drive show most dynamics. The curvature std says
+how well the likelihood pins the value, not how far that can be from the
+structure.
 """
 
 from __future__ import annotations
