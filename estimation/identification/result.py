@@ -97,25 +97,35 @@ class StrutIdentification:
     n_samples: int
     source: str = field(default="")
 
-    def to_dict(self) -> dict[str, Any]:
-        """Plain TOML types for one ``[identification.strutN]`` table."""
+    def to_dict(self, *, include_frf: bool = True) -> dict[str, Any]:
+        """Plain TOML types for one ``[identification.strutN]`` table.
+
+        ``include_frf=False`` leaves out the frequency response (a few hundred
+        numbers per list), for a machine file that keeps only the model.
+        """
         frf = self.frf
-        return {
+        out = {
             "excited": bool(self.excited), "message": self.message, "source": self.source,
             "dt": float(self.dt), "n_samples": int(self.n_samples),
             "nis_before": float(self.nis_before), "nis_after": float(self.nis_after),
             "spec": {f.name: float(getattr(self.spec, f.name)) for f in fields(self.spec)},
             "parameters": {k: v.to_dict() for k, v in self.parameters.items()},
-            "frf": {"freq_hz": _floats(frf.freq_hz),
-                    "measured_re": _floats(frf.measured.real),
-                    "measured_im": _floats(frf.measured.imag),
-                    "coherence": _floats(frf.coherence),
-                    "fitted_re": _floats(frf.fitted.real), "fitted_im": _floats(frf.fitted.imag)},
         }
+        if include_frf:
+            out["frf"] = {"freq_hz": _floats(frf.freq_hz),
+                          "measured_re": _floats(frf.measured.real),
+                          "measured_im": _floats(frf.measured.imag),
+                          "coherence": _floats(frf.coherence),
+                          "fitted_re": _floats(frf.fitted.real),
+                          "fitted_im": _floats(frf.fitted.imag)}
+        return out
 
     @classmethod
     def from_dict(cls, data: Mapping, *, where: str) -> StrutIdentification:
-        """Read :meth:`to_dict`'s table; a bad or missing key raises ConfigError naming ``where.key``."""
+        """Read :meth:`to_dict`'s table; a bad or missing key raises ConfigError naming ``where.key``.
+
+        Without a ``frf`` table the frequency response is empty (``(0,)`` arrays).
+        """
         _table(data, where)
         spec_data = _sub(data, "spec", where)
         known = {f.name for f in fields(StrutModelSpec)}
@@ -132,7 +142,9 @@ class StrutIdentification:
         parameters = {k: ParameterEstimate.from_dict(_sub(params_data, k, f"{where}.parameters"),
                                                      where=f"{where}.parameters.{k}")
                       for k in params_data}
-        frf_data = _sub(data, "frf", where)
+        frf_data = _sub(data, "frf", where) if "frf" in data else {
+            k: [] for k in ("freq_hz", "measured_re", "measured_im", "coherence", "fitted_re",
+                            "fitted_im")}
         w = f"{where}.frf"
         arrays = {k: _float_list(frf_data, k, w) for k in
                   ("freq_hz", "measured_re", "measured_im", "coherence", "fitted_re", "fitted_im")}

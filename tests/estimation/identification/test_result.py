@@ -49,6 +49,13 @@ def test_round_trip_through_toml() -> None:
     np.testing.assert_array_equal(back.frf.coherence, ident.frf.coherence)
 
 
+def test_round_trip_without_the_frequency_response() -> None:
+    ident = _result()
+    back = StrutIdentification.from_dict(ident.to_dict(include_frf=False), where="ident")
+    assert back.spec == ident.spec and back.parameters == ident.parameters
+    assert back.frf.freq_hz.shape == (0,) and back.frf.measured.shape == (0,)
+
+
 @pytest.mark.parametrize(("edit", "message"), [
     (lambda d: d["spec"].update(mode_frequency_hz="fast"), r"strut1\.spec\.mode_frequency_hz"),
     (lambda d: d["spec"].update(mode_frequency_hz=-3.0), r"strut1\.spec: StrutModelSpec\.mode_freq"),
@@ -56,7 +63,7 @@ def test_round_trip_through_toml() -> None:
     (lambda d: d["parameters"]["mode_damping"].pop("std"), r"parameters\.mode_damping\.std"),
     (lambda d: d["frf"].update(coherence=[0.5]), r"strut1\.frf\.coherence: 1 values"),
     (lambda d: d.update(excited="yes"), r"strut1\.excited: 'yes'; expected true or false"),
-    (lambda d: d.pop("frf"), r"strut1\.frf: missing"),
+    (lambda d: d.update(frf=[1.0]), r"strut1\.frf: list; expected a table"),
 ])
 def test_from_dict_names_the_bad_key(edit, message: str) -> None:
     data = _result().to_dict()
