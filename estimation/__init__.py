@@ -3,7 +3,7 @@
 This package knows nothing of six struts or of kinematics. The sub-packages
 are :mod:`estimation.sensors`, :mod:`estimation.correction`,
 :mod:`estimation.filters`, :mod:`estimation.consistency` and
-:mod:`estimation.faults`, :mod:`estimation.compensation`; their main
+:mod:`estimation.faults`, :mod:`estimation.compensation`, :mod:`estimation.identification`; their main
 names are re-exported here::
 
     from estimation import AccelerometerSpec, EncoderSpec, fuse_strut
@@ -60,6 +60,14 @@ if TYPE_CHECKING:
         strut_model,
         tune,
     )
+    from estimation.identification import (
+        ParameterEstimate,
+        StrutIdentification,
+        conservative_spec,
+        format_identification,
+        identify_strut,
+        plot_identification,
+    )
     from estimation.sensors import (
         AccelerometerSpec,
         EncoderSpec,
@@ -69,6 +77,12 @@ if TYPE_CHECKING:
 # Importing the package stays cheap (the command line's --help must not load the
 # whole numerical stack): each name is imported from its module on first use.
 _EXPORTS: dict[str, str] = {
+    "StrutIdentification": "estimation.identification",
+    "ParameterEstimate": "estimation.identification",
+    "identify_strut": "estimation.identification",
+    "conservative_spec": "estimation.identification",
+    "format_identification": "estimation.identification",
+    "plot_identification": "estimation.identification",
     "EncoderCompensation": "estimation.compensation",
     "fit_backlash_from_accelerometer": "estimation.compensation",
     "fit_with_reference": "estimation.compensation",
@@ -125,26 +139,32 @@ __all__ = [
     "HexapodError",
     "MonitorSpec",
     "NisGate",
+    "ParameterEstimate",
     "SensorFault",
     "StateSpaceModel",
     "StrutFilter",
+    "StrutIdentification",
     "StrutModelSpec",
     "chi2_interval",
     "chi2_upper",
+    "conservative_spec",
     "correct_acceleration",
     "design_lowpass_fir",
     "detect_faults",
     "detect_rests",
     "fit_backlash_from_accelerometer",
     "fit_with_reference",
+    "format_identification",
     "fraction_outside",
     "fuse_strut",
+    "identify_strut",
     "innovation_whiteness",
     "lazy_attributes",
     "monitor_step",
     "nees",
     "nis",
     "paper_model",
+    "plot_identification",
     "reconstruct_velocity",
     "rts_smooth",
     "run_filter",
