@@ -24,8 +24,12 @@ import time
 from dataclasses import replace
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from benchmarks._results import write_results
+from benchmarks._six_struts import divergence_case, six_struts
+from benchmarks._six_struts import markdown as six_markdown
+from benchmarks._six_struts import timing_10s as six_timing_10s
 from estimation.filters.models import StrutModelSpec
 from estimation.filters.strut_filter import fuse_strut
 from estimation.identification import conservative_spec, identify_strut
@@ -44,6 +48,12 @@ def draw_strut(seed: int) -> tuple[float, float]:
     return f, z
 
 
+def _sensor(bed: StrutBedSpec) -> dict[str, float]:
+    """The accelerometer's own response, from its data sheet (known, not fitted)."""
+    return {"accel_bandwidth_hz": bed.accelerometer.bandwidth_hz,
+            "accel_bandwidth_order": min(bed.accelerometer.bandwidth_order, 4)}
+
+
 def _error(position: np.ndarray, laser: np.ndarray) -> float:
     return float(np.std((position - position[0]) - laser))
 
@@ -56,7 +66,7 @@ def single_strut(seeds: range | list[int]) -> dict:
         bed = StrutBedSpec(mode_frequency_hz=f, mode_damping=z)
         run = simulate_strut_bed(bed, seed)
         start = time.perf_counter()
-        ident = identify_strut(run.t, run.encoder, run.accel)
+        ident = identify_strut(run.t, run.encoder, run.accel, **_sensor(bed))
         seconds = time.perf_counter() - start
         enc = _error(run.encoder, run.laser)
         specs = {"identified": ident.spec,
@@ -107,7 +117,7 @@ def timing_10s(seeds: range | list[int]) -> dict[str, float]:
         f, z = draw_strut(seed)
         run = simulate_strut_bed(StrutBedSpec(mode_frequency_hz=f, mode_damping=z, move=move), seed)
         start = time.perf_counter()
-        identify_strut(run.t, run.encoder, run.accel)
+        identify_strut(run.t, run.encoder, run.accel, **_sensor(StrutBedSpec()))
         times.append(time.perf_counter() - start)
     return {"struts": len(times), "median_s": float(np.median(times)), "max_s": float(np.max(times)),
             "six_struts_s": 6 * float(np.median(times))}
@@ -156,11 +166,19 @@ def _markdown(single: dict, timing: dict[str, float]) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--six-seeds", type=int, default=5, help="randomised six-strut twins")
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
-    single = single_strut(range(args.seeds))
-    timing = timing_10s(range(100, 105))
-    markdown = _markdown(single, timing)
-    path = write_results("identify", {"single_strut": single, "timing_10s": timing}, markdown)
+    # Thousands of 10x10 products per likelihood: a threaded BLAS only wakes threads.
+    with threadpool_limits(limits=1, user_api="blas"):
+        single = single_strut(range(args.seeds))
+        timing = timing_10s(range(100, 105))
+    six = six_struts(list(range(1, args.six_seeds + 1)))
+    divergence = divergence_case(2)
+    machine_timing = six_timing_10s()
+    markdown = _markdown(single, timing) + "\n\n" + six_markdown(six, divergence, machine_timing)
+    path = write_results("identify", {"single_strut": single, "timing_10s": timing,
+                                      "six_struts": six, "divergence": divergence,
+                                      "six_timing_10s": machine_timing}, markdown)
     print(markdown)
     print(f"wrote {path}")
     return 0

@@ -306,11 +306,13 @@ def fuse_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
     model = strut_model(spec, dt)
     bias0 = _first_rest_mean(t, enc, acc)
     x0 = np.zeros(model.dim_x)
-    x0[0], x0[-1] = enc[0], bias0
-    # A strut at rest with a well-known start: the deflection, nut offset and
-    # motion start near zero; the bias keeps its first-rest uncertainty.
+    names = model.state_names
+    x0[names.index("x_m")], x0[names.index("b_a")] = enc[0], bias0
+    # A strut at rest with a well-known start: the deflection, nut offset,
+    # motion and the sensor's response start near zero; the bias keeps its
+    # first-rest uncertainty.
     P0 = np.diag([spec.r_encoder, 1e-8, 1e-4, spec.nut_std_m**2 + 1e-14, 1e-6, 1e-12, 1e-8,
-                  bias_std_m_s2**2])
+                  bias_std_m_s2**2, *([1e-8] * (model.dim_x - 8))])
     gate = np.inf if gate_probability is None else NisGate(1, probability=gate_probability).threshold
     mon = _run_monitored(model, np.stack([enc, acc], axis=-1), x0, P0, gate, monitor)
     run = mon.run

@@ -21,7 +21,7 @@ from estimation.identification.frequency import (
     mode_guess,
     transmissibility,
 )
-from estimation.identification.identify import conservative_spec, identify_strut
+from estimation.identification.identify import conservative_spec, identify_strut, unidentified
 from estimation.identification.likelihood import (
     Innovations,
     innovation_log_likelihood,
@@ -50,4 +50,5 @@ __all__ = [
     "plot_identification",
     "steady_innovations",
     "transmissibility",
+    "unidentified",
 ]

@@ -166,9 +166,24 @@ def _not_identified(reason: str, spec: StrutModelSpec, extra: dict[str, Paramete
                                frf=frf, nis_before=nis, nis_after=nis, dt=dt, n_samples=n)
 
 
+def unidentified(reason: str, *, r_encoder: float, dt: float, n_samples: int
+                 ) -> StrutIdentification:
+    """A strut whose recording cannot be used (``reason``): the conservative model, marked so."""
+    spec = conservative_spec(r_encoder=r_encoder)
+    empty = np.zeros(0)
+    extra = {"r_encoder": ParameterEstimate(r_encoder, 0.0, False, "given"),
+             "bias_m_s2": ParameterEstimate(0.0, np.inf, False, reason),
+             "scale_factor": ParameterEstimate(1.0, np.inf, False, reason)}
+    return _not_identified(reason, spec, extra, FrequencyResponse(empty, empty.astype(complex),
+                                                                 empty, empty.astype(complex)),
+                           dt, n_samples, np.nan)
+
+
 def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
                    r_encoder: float | None = None,
-                   prior: StrutModelSpec | None = None) -> StrutIdentification:
+                   prior: StrutModelSpec | None = None,
+                   accel_bandwidth_hz: float = 0.0,
+                   accel_bandwidth_order: int = 2) -> StrutIdentification:
     """Identify one strut's :class:`StrutModelSpec` from a recording.
 
     Parameters
@@ -186,7 +201,11 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
         encoder step seen in the recording (its count).
     prior
         Start values of the fit and the "before" model of the NIS figures;
-        default the conservative spec.
+        default the conservative spec and start values read off the recording.
+    accel_bandwidth_hz, accel_bandwidth_order
+        The accelerometer's own response (its data sheet), known, not fitted:
+        without it a 300 Hz sensor's phase lag at a 140 Hz mode reads as a
+        wrong mode and damping (0: none; ignored with ``prior``, which carries its own).
 
     Returns
     -------
@@ -242,7 +261,8 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
     bounds = parameter_bounds(dt)
     guess = mode_guess(freq, H, coh, band_hz=(5.0, bounds["mode_frequency_hz"][1]))
     start = replace(before, r_accel=r_acc, r_encoder=r_enc) if prior is not None else replace(
-        StrutModelSpec(), **_data_start(acc_enc, dt, r_acc, r_enc))
+        StrutModelSpec(), **_data_start(acc_enc, dt, r_acc, r_enc),
+        accel_bandwidth_hz=accel_bandwidth_hz, accel_bandwidth_order=accel_bandwidth_order)
     try:
         fit = fit_spec(start, dt, z, frequency_guesses=(guess.frequency_hz,), skip=skip)
     except EstimationError as exc:

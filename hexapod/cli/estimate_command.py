@@ -106,6 +106,9 @@ def run(args: argparse.Namespace) -> int:
         print(identification.table())
         settings = identification.settings
         extra = {"model_source": settings.model_source, **identification.model_tables()}
+    from hexapod.io.metadata import json_safe
+
+    extra = json_safe(extra)
     has_reference = recording.reference is not None
     evaluation = evaluate(hexapod, recording, settings, smooth=args.smooth,
                           ablation=has_reference and args.ablation, progress=progress,

@@ -11,11 +11,13 @@ from hexapod.cli import _files
 if TYPE_CHECKING:
     import numpy as np
 
+    from estimation.filters.models import StrutModelSpec
     from estimation.filters.strut_filter import FusedStrut
+    from estimation.identification import StrutIdentification
     from hexapod.config import Config
     from hexapod.io.strut_recording import StrutRecording
 
-__all__ = ["add_parser", "error_table", "fuse_recording", "run"]
+__all__ = ["add_parser", "error_table", "fuse_recording", "identify_recording", "run"]
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -23,10 +25,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "strut",
         help="fuse a single-strut recording (encoder + accelerometer) into strut-end motion",
-        description="Read t, encoder, accel[, temperature][, reference] (.csv or .npz), run the "
-        "strut Kalman filter (or its RTS smoother) and write t, position, velocity, "
-        "acceleration, position_std, velocity_std, nis, flags. With a reference column, "
-        "print the error table of encoder alone vs fused.",
+        description="Read t, encoder, accel[, temperature][, reference] (.csv or .npz), identify "
+        "the strut's model on the recording itself (mode, damping, noise; printed and recorded in "
+        "the metadata), run the strut Kalman filter (or its RTS smoother) and write t, position, "
+        "velocity, acceleration, position_std, velocity_std, nis, flags. With a reference "
+        "column, print the error table of encoder alone vs fused.",
     )
     parser.add_argument("recording", type=Path, help="single-strut recording (.csv or .npz)")
     parser.add_argument("--out", type=Path, required=True, help="fused output (.csv or .npz)")
@@ -34,6 +37,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="TOML config (default: the shipped one)")
     parser.add_argument("--smooth", action="store_true",
                         help="offline Rauch-Tung-Striebel smoothing instead of the causal filter")
+    parser.add_argument("--no-identify", action="store_true",
+                        help="run the config's [strut_bed] model instead of identifying the strut "
+                        "on the recording")
     _files.add_unit_options(parser)
     parser.set_defaults(func=run)
 
@@ -49,8 +55,10 @@ FUSED_COLUMNS: dict[str, tuple[str, str]] = {
     "nis": ("", "normalised innovation squared of the encoder update"),
     "flags": ("", "bits (see 'flags')"),
 }
-FUSED_FLAGS: dict[int, str] = {1: "encoder missing", 2: "encoder gated", 4: "accelerometer missing",
-                               8: "accelerometer saturated", 16: "accelerometer gated"}
+def _fused_flags() -> dict[int, str]:
+    from estimation.filters.strut_filter import FLAGS
+
+    return {bit: name.replace("_", " ") for name, bit in FLAGS.items()}
 
 
 def _accel_m_s2(recording: StrutRecording, config: Config) -> np.ndarray:
@@ -70,13 +78,40 @@ def _accel_m_s2(recording: StrutRecording, config: Config) -> np.ndarray:
     return out
 
 
-def fuse_recording(recording: StrutRecording, config: Config, *, smooth: bool = False
-                   ) -> FusedStrut:
-    """Run :func:`~estimation.filters.fuse_strut` on a recording with a config's settings."""
+def identify_recording(recording: StrutRecording, config: Config) -> StrutIdentification:
+    """The strut's model identified on ``recording`` (the accelerometer's data sheet known).
+
+    A recording identification cannot use (too short, no rest at the start)
+    gives the conservative model, marked not identified, with the reason.
+    """
+    from threadpoolctl import threadpool_limits
+
+    from estimation.errors import DataError
+    from estimation.identification import identify_strut, unidentified
+
+    sensor = config.accelerometer
+    r_encoder = config.strut_bed.model.r_encoder
+    try:
+        with threadpool_limits(limits=1, user_api="blas"):
+            return identify_strut(recording.t, recording.encoder, _accel_m_s2(recording, config),
+                                  r_encoder=r_encoder, accel_bandwidth_hz=sensor.bandwidth_hz,
+                                  accel_bandwidth_order=min(sensor.bandwidth_order, 4))
+    except DataError as exc:
+        dt = float(recording.t[1] - recording.t[0]) if recording.t.size > 1 else 1e-3
+        return unidentified(str(exc), r_encoder=r_encoder, dt=dt, n_samples=recording.t.size)
+
+
+def fuse_recording(recording: StrutRecording, config: Config, *, smooth: bool = False,
+                   spec: StrutModelSpec | None = None) -> FusedStrut:
+    """Run :func:`~estimation.filters.fuse_strut` on a recording with a config's settings.
+
+    ``spec``: the strut's model (default the config's ``[strut_bed]`` one).
+    """
     from estimation.filters.strut_filter import fuse_strut
 
     return fuse_strut(recording.t, recording.encoder, _accel_m_s2(recording, config),
-                      spec=config.strut_bed.model, accelerometer=config.accelerometer,
+                      spec=config.strut_bed.model if spec is None else spec,
+                      accelerometer=config.accelerometer,
                       temperature_c=recording.temperature,
                       gate_probability=config.strut_bed.gate_probability, smooth=smooth,
                       bias_std_m_s2=config.strut_bed.bias_std_m_s2)
@@ -118,13 +153,23 @@ def run(args: argparse.Namespace) -> int:
     recording = read_strut_recording(args.recording, time_units=args.time_units,
                                      length_units=args.length_units)
     check_time_unit(recording.t, source=str(args.recording))
-    fused = fuse_recording(recording, config, smooth=args.smooth)
+    spec, extra = None, {"model": "[strut_bed] of the config"}
+    if not args.no_identify:
+        from estimation.identification import format_identification
+        from hexapod.io.metadata import json_safe
+
+        ident = identify_recording(recording, config)
+        print(format_identification([ident], names=["strut"]))
+        spec = ident.spec
+        extra = json_safe({"model": f"identified on {args.recording.name}",
+                           "identification": ident.to_dict(include_frf=False)})
+    fused = fuse_recording(recording, config, smooth=args.smooth, spec=spec)
     write_table_atomic(args.out, {
         "t": fused.t, "position": fused.position, "velocity": fused.velocity,
         "acceleration": fused.acceleration, "position_std": fused.position_std,
         "velocity_std": fused.velocity_std, "nis": fused.nis, "flags": fused.flags,
     }, metadata=make_metadata("strut", FUSED_COLUMNS, command=_files.command_line(args),
-                              flags=FUSED_FLAGS))
+                              flags=_fused_flags(), extra=extra))
     kind = "smoothed" if args.smooth else "filtered"
     print(f"wrote {args.out}: {fused.t.size} samples {kind}, {fused.n_gated} gated, "
           f"{int(np.count_nonzero(fused.flags))} flagged")

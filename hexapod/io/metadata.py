@@ -27,6 +27,7 @@ writer's. Read it back with :func:`read_metadata`.
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -109,6 +110,24 @@ def make_metadata(
     }
     metadata_json(data)
     return data
+
+
+def json_safe(value: Any) -> Any:
+    """``value`` with non-finite floats as the strings ``"nan"``, ``"inf"``, ``"-inf"``.
+
+    JSON has no such numbers, yet an identification's "not identified"
+    parameter has an infinite std: written as a string, it stays readable.
+    Mappings become dicts, tuples lists, numpy scalars Python numbers.
+    """
+    if isinstance(value, Mapping):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if hasattr(value, "item") and callable(value.item) and not isinstance(value, str):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    return value
 
 
 def metadata_json(metadata: Mapping[str, Any]) -> str:

@@ -13,22 +13,26 @@ from __future__ import annotations
 
 import os
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from estimation.errors import ConfigError, DataError
+from estimation.filters.models import StrutModelSpec
 from hexapod.io.recording import Recording
 from hexapod.model import Hexapod
 from hexapod.pipeline.prepass import ACCEL_FAULTS, corrected_accelerations, sensor_faults
 from hexapod.pipeline.settings import EstimatorSettings
 from kinematics.forward import ForwardSolver
 
+#: Shortest stretch of usable samples a strut is identified on [s].
+MIN_IDENTIFICATION_S = 2.0
+
 if TYPE_CHECKING:
     from estimation.identification import StrutIdentification
-
     from hexapod.config import Config
 
 
@@ -62,7 +66,8 @@ class MachineIdentification:
     def model_tables(self) -> dict[str, Any]:
         """The ``[estimator]`` and ``[identification]`` tables of a model file."""
         return {"estimator": self.settings.to_table(),
-                "identification": {f"strut{i + 1}": s.to_dict() for i, s in enumerate(self.struts)}}
+                "identification": {f"strut{i + 1}": s.to_dict(include_frf=False)
+                                   for i, s in enumerate(self.struts)}}
 
 
 def identify_machine(
@@ -92,8 +97,6 @@ def identify_machine(
     DataError
         A recording too short, or whose encoders are not this machine's lengths.
     """
-    from estimation.identification import identify_strut
-
     started = time.perf_counter()
     if not isinstance(recording, Recording):
         raise DataError(f"recording: {recording!r}; expected a hexapod.io.Recording")
@@ -105,19 +108,73 @@ def identify_machine(
         # A faulty accelerometer's samples tell nothing of its strut.
         bits = sensor_faults(recording, corrected, settings).offline_bits.T
         corrected = np.where((bits & ACCEL_FAULTS) != 0, np.nan, corrected)
+    # The fit counts in samples: the nominal time base (jitter of a few per cent
+    # moves the encoder-derived acceleration by as much, inside the fit's noise).
+    t = recording.t[0] + np.arange(len(recording)) * recording.dt
     struts = []
     legs = range(6)
     if progress:
         from tqdm import tqdm
 
         legs = tqdm(legs, desc="identify", unit="strut", leave=False)
-    for i in legs:
-        struts.append(identify_strut(recording.t, recording.encoders[:, i], corrected[:, i],
-                                     r_encoder=settings.filters[i].r_encoder))
-    filters = tuple(s.spec for s in struts)
+    # Each likelihood is thousands of 10x10 products: a threaded BLAS spends more
+    # time waking its threads than computing them (3x slower on two cores).
+    with threadpool_limits(limits=1, user_api="blas"):
+        for i in legs:
+            struts.append(_identify_one(t, recording.encoders[:, i], corrected[:, i],
+                                        settings.filters[i], recording.dt))
+    filters = tuple(_with_known(s.spec, p) for s, p in zip(struts, settings.filters, strict=True))
     source = f"identified on {recording.source}"
     return MachineIdentification(tuple(struts), settings.with_filters(filters, source),
                                  recording.source, time.perf_counter() - started)
+
+
+#: Fields of the strut model that the model file gives and identification keeps.
+KNOWN_FIELDS: tuple[str, ...] = ("accel_bandwidth_hz", "accel_bandwidth_order", "nut_std_m",
+                                 "nut_frequency_hz", "nut_damping")
+
+
+def _with_known(identified: StrutModelSpec, given: StrutModelSpec) -> StrutModelSpec:
+    """``identified`` with the fields the model file knows better than a recording.
+
+    The accelerometer's own response is its data sheet (and the six models
+    must have the same states to run as one bank). The nut's offset from the
+    motor side (lead error, backlash) is slow and invisible to an
+    accelerometer: a recording cannot size it (a fit drives its std to a
+    fraction of a µm, and the TCP covariance then claims 100x too much), so
+    its size is the screw's, from the model file (``[estimator]``, or what
+    ``hexapod compensate`` leaves of it).
+    """
+    return replace(identified, **{name: getattr(given, name) for name in KNOWN_FIELDS})
+
+
+def _identify_one(t: np.ndarray, encoder: np.ndarray, accel: np.ndarray, prior: StrutModelSpec,
+                  dt: float) -> StrutIdentification:
+    """One strut's identification, on the samples its accelerometer may be trusted with.
+
+    Saturated or faulty samples (NaN) end the usable part: the strut is
+    identified on what comes before them if that is long enough, and is
+    otherwise not identified (the conservative model, and the reason why).
+    ``prior`` (the settings' model of the strut) gives what is known, not
+    fitted: the accelerometer's own response (the data sheet's bandwidth)
+    and the encoder's variance.
+    """
+    from estimation.identification import identify_strut, unidentified
+
+    bad = np.flatnonzero(~np.isfinite(accel))
+    usable = len(t) if bad.size == 0 else int(bad[0])
+    reason = "" if bad.size == 0 else (f"accelerometer saturated or faulty from "
+                                       f"{t[usable] - t[0]:.3f} s ({bad.size} samples)")
+    if usable < round(MIN_IDENTIFICATION_S / dt):
+        return unidentified(reason or "recording too short", r_encoder=prior.r_encoder, dt=dt,
+                            n_samples=len(t))
+    try:
+        return identify_strut(t[:usable], encoder[:usable], accel[:usable],
+                              r_encoder=prior.r_encoder,
+                              accel_bandwidth_hz=prior.accel_bandwidth_hz,
+                              accel_bandwidth_order=prior.accel_bandwidth_order)
+    except DataError as exc:
+        return unidentified(str(exc), r_encoder=prior.r_encoder, dt=dt, n_samples=len(t))
 
 
 def settings_with_model(

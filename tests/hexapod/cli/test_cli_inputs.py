@@ -119,10 +119,10 @@ def test_spreadsheet_export_reads_like_the_original(tmp_path: Path, session_reco
 
 CONFIGS = {
     "folder": (lambda p: p.mkdir(), "c.toml: is a folder; expected a TOML config file"),
-    "not-utf8": (lambda p: p.write_bytes(b"[filter]\nname = '\xe9'\n"), "is not UTF-8; expected a UTF-8"),
-    "bad-toml": (lambda p: p.write_text("[filter\n"), "c.toml: not valid TOML"),
+    "not-utf8": (lambda p: p.write_bytes(b"[strut_bed]\nname = '\xe9'\n"), "is not UTF-8; expected a UTF-8"),
+    "bad-toml": (lambda p: p.write_text("[strut_bed\n"), "c.toml: not valid TOML"),
     "missing": (lambda p: None, "c.toml: no such config file"),
-    "unknown-key": (lambda p: p.write_text("[filter]\nq_jerkk = 1.0\n"), "q_jerkk"),
+    "unknown-key": (lambda p: p.write_text("[strut_bed]\nq_jerkk = 1.0\n"), "q_jerkk"),
 }
 
 

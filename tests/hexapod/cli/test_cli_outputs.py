@@ -24,7 +24,7 @@ def workdir(tmp_path: Path, session_recording: Path, monkeypatch: pytest.MonkeyP
     single-strut recording, as the current directory."""
     (tmp_path / "rec.csv").write_bytes(session_recording.read_bytes())
     (tmp_path / "res.csv").write_text("t,x\n0,1\n")
-    (tmp_path / "c.toml").write_text("[filter]\n")
+    (tmp_path / "c.toml").write_text("[strut_bed]\n")
     (tmp_path / "s.csv").write_text("t,encoder,accel\n0,0,0\n0.001,0,0\n")
     (tmp_path / "sub").mkdir()
     monkeypatch.chdir(tmp_path)

@@ -11,6 +11,7 @@ from hexapod.cli.main import main
 from hexapod.io import (
     COVARIANCE_COLUMNS,
     RESULT_COLUMNS,
+    read_metadata,
     read_recording,
     read_results,
     read_table,
@@ -37,14 +38,23 @@ def test_estimate_writes_results_and_prints_the_table(
     out = tmp_path / "poses.csv"
     assert main(["estimate", str(recording_csv), "--out", str(out), "--smooth"]) == 0
     text = capsys.readouterr().out
-    for row in ("encoder only (FK)", "fused, causal", "fused, smoothed",
-                "fused, causal, no coupling", "TCP NEES"):
+    # No model file: the struts are identified on the recording and the table printed.
+    assert text.startswith("identified on ") and "strut 6" in text
+    for row in ("encoder only (FK)", "fused, causal", "fused, smoothed", "TCP NEES"):
         assert row in text
+    assert "no coupling" not in text  # the ablation runs only when asked
+    extra = read_metadata(out)["extra"]
+    assert extra["model_source"].startswith("identified on ")
+    assert set(extra["identification"]) == {f"strut{i}" for i in range(1, 7)}
     assert list(read_table(out)) == [*RESULT_COLUMNS, *COVARIANCE_COLUMNS]
     results = read_results(out)
     assert len(results) == len(read_recording(recording_csv))
     assert np.isfinite(results.poses).all() and (results.stds > 0).all()
     assert sorted(tmp_path.iterdir()) == [out, out.with_name("poses.csv.json")]  # no temporary file left
+    assert main(["estimate", str(recording_csv), "--out", str(out), "--ablation",
+                 "--no-identify"]) == 0
+    text = capsys.readouterr().out
+    assert "fused, causal, no coupling" in text and "identified on" not in text
 
 
 @pytest.mark.parametrize(
