@@ -6,7 +6,9 @@ Run: ``python -m benchmarks.bench_fk`` (writes benchmarks/results/fk.json and fk
 1. Single warm-started solve along a 1 kHz trajectory on the default machine (median µs),
    and SciPy ``fsolve`` / ``least_squares`` on the same residual, same warm starts.
 2. Batch: poses/s for 100 000 random workspace poses started from home.
-3. ``solve_all`` on Dietmaier's 40-real-solution platform.
+3. ``solve_all`` on Dietmaier's 40-real-solution platform (default early-exit search over 20
+   seeds, and the earlier fixed-count random search), and its completeness on 20 random
+   general platforms against the earlier 20 000-start search.
 4. Covariance: linear vs Monte Carlo (10⁵ samples) vs unscented over the workspace grid
    (2⁶ corners + home), JCGM 101 verdict, and a torsion sweep towards the singularity.
 """
@@ -28,7 +30,7 @@ from benchmarks._results import median_seconds, write_results
 from hexapod import Hexapod
 from hexapod.workspace import DEFAULT_WORKSPACE
 from kinematics import casadi_se3 as cse3
-from kinematics.assembly import solve_all
+from kinematics.assembly import DEDUPE_TOL, solve_all
 from kinematics.covariance import propagate_pose_covariance, validate_linear_law
 from kinematics.errors import KinematicsError
 from kinematics.forward import ForwardSolver
@@ -176,18 +178,69 @@ def bench_batch(solver: ForwardSolver, geometry, n: int) -> dict:
     }
 
 
-def bench_assembly() -> dict:
+def random_platform(rng: np.random.Generator):
+    """Random base (2 m box) and platform (1.2 m box), lengths of a random pose above the base."""
+    base, plat = rng.uniform(-1.0, 1.0, (6, 3)), rng.uniform(-0.6, 0.6, (6, 3))
+    x = np.r_[rng.uniform(-0.3, 0.3, 2), rng.uniform(0.8, 1.4),
+              Rotation.random(random_state=rng).as_quat()]
+    return base, plat, strut_lengths(base, plat, x)
+
+
+def _lost(reference: np.ndarray, found: np.ndarray) -> int:
+    """Modes of ``reference`` (k, 7) with no pose of ``found`` within DEDUPE_TOL."""
+    lost = 0
+    for x in reference:
+        dq = np.minimum(np.abs(found[:, 3:] - x[3:]).max(axis=1),
+                        np.abs(found[:, 3:] + x[3:]).max(axis=1))
+        lost += int((np.abs(found[:, :3] - x[:3]).max(axis=1) + dq).min() >= DEDUPE_TOL)
+    return lost
+
+
+def bench_assembly(quick: bool) -> dict:
     solver = ForwardSolver.from_model(minimal_model(DIETMAIER_BASE, DIETMAIER_PLATFORM, 0.0, 10.0))
     out: dict = {"published_real_solutions": 40}
-    for n in (1000, 2000, 5000, 20_000):
+    solve_all(solver, DIETMAIER_LENGTHS, n_starts=100)
+    counts, times, starts = [], [], []
+    for seed in range(20):
+        t0 = time.perf_counter()
+        modes = solve_all(solver, DIETMAIER_LENGTHS, seed=seed)
+        times.append(time.perf_counter() - t0)
+        counts.append(modes.count)
+        starts.append(modes.n_starts)
+    out["early_exit"] = {"modes_found_per_seed": counts, "median_time_s": float(np.median(times)),
+                         "max_time_s": float(np.max(times)),
+                         "median_starts": float(np.median(starts)), "max_starts": int(max(starts))}
+    for n in (5000, 20_000):  # the earlier search: independent random starts, one batch
         counts, times = [], []
         for seed in range(5):
             t0 = time.perf_counter()
-            modes = solve_all(solver, DIETMAIER_LENGTHS, n_starts=n, seed=seed)
+            modes = solve_all(solver, DIETMAIER_LENGTHS, n_starts=n, seed=seed,
+                              early_exit=False, sampler="random")
             times.append(time.perf_counter() - t0)
             counts.append(modes.count)
-        out[f"n_starts_{n}"] = {"modes_found_per_seed": counts,
-                                "median_time_s": float(np.median(times))}
+        out[f"random_n_starts_{n}"] = {"modes_found_per_seed": counts,
+                                       "median_time_s": float(np.median(times))}
+    rng = np.random.default_rng(2024)  # the platforms of tests/kinematics/test_assembly.py
+    table = []
+    for k in range(5 if quick else 20):
+        base, plat, L = random_platform(rng)
+        s = ForwardSolver.from_model(minimal_model(base, plat, 0.0, 10.0))
+        t0 = time.perf_counter()
+        ref = solve_all(s, L, n_starts=20_000, early_exit=False, sampler="random")
+        t_ref = time.perf_counter() - t0
+        lost, times, starts = [], [], []
+        for seed in range(5):
+            t0 = time.perf_counter()
+            modes = solve_all(s, L, seed=seed)
+            times.append(time.perf_counter() - t0)
+            lost.append(_lost(ref.poses, modes.poses))
+            starts.append(modes.n_starts)
+        table.append({"platform": k, "reference_modes": ref.count,
+                      "reference_min_hits_of_20000": int(ref.hits.min()),
+                      "reference_time_s": t_ref, "lost_per_seed": lost,
+                      "median_time_s": float(np.median(times)),
+                      "median_starts": float(np.median(starts))})
+    out["random_platforms"] = table
     return out
 
 
@@ -275,10 +328,33 @@ def markdown(f: dict) -> str:
         f"| batch, one thread | {b['batch_poses_per_s_one_thread']:,.0f} poses/s |",
         f"| batch, interpreted fallback | {b['batch_interpreted_poses_per_s']:,.0f} poses/s |",
     ]
+    e = a["early_exit"]
+    lines.append(f"| solve_all Dietmaier, default (Sobol rounds, early exit), 20 seeds | modes "
+                 f"{e['modes_found_per_seed']} (published 40); median {1e3 * e['median_time_s']:.0f}"
+                 f" ms (goal ≤ 50 ms), max {1e3 * e['max_time_s']:.0f} ms; median "
+                 f"{e['median_starts']:.0f} starts, max {e['max_starts']} |")
     for key, val in a.items():
-        if key.startswith("n_starts_"):
-            lines.append(f"| solve_all Dietmaier, {key[9:]} starts | modes {val['modes_found_per_seed']}"
-                         f" (published 40), {val['median_time_s']:.2f} s |")
+        if key.startswith("random_n_starts_"):
+            lines.append(f"| solve_all Dietmaier, earlier search ({key[16:]} random starts) | "
+                         f"modes {val['modes_found_per_seed']}, {1e3 * val['median_time_s']:.0f} ms"
+                         f" median |")
+    lines += [
+        "",
+        "## solve_all completeness on random general platforms",
+        "",
+        "Base anchors uniform in a 2 m box, platform anchors in a 1.2 m box, lengths of a "
+        "random pose; reference: the earlier search (20 000 random starts); default search "
+        "with seeds 0–4. Lost = reference modes the default search did not find.",
+        "",
+        "| platform | reference modes | smallest basin (hits of 20 000) | lost per seed | "
+        "median starts | median time | reference time |",
+        "|---:|---:|---:|---|---:|---:|---:|",
+    ]
+    for r in a["random_platforms"]:
+        lines.append(f"| {r['platform']} | {r['reference_modes']} | "
+                     f"{r['reference_min_hits_of_20000']} | {r['lost_per_seed']} | "
+                     f"{r['median_starts']:.0f} | {1e3 * r['median_time_s']:.0f} ms | "
+                     f"{1e3 * r['reference_time_s']:.0f} ms |")
     lines += [
         "",
         f"## Covariance (σ_L = 10 µm, correlated; {c['grid_points']} workspace points, "
@@ -319,7 +395,7 @@ def main(argv: list[str]) -> None:
         "load_average_1min_at_start": os.getloadavg()[0],
         "single": bench_single(solver, g, 500 if quick else 2000),
         "batch": bench_batch(solver, g, 20_000 if quick else 100_000),
-        "assembly": bench_assembly(),
+        "assembly": bench_assembly(quick),
         "covariance": bench_covariance(solver, g, 20_000 if quick else 100_000, quick),
     }
     md = markdown(figures)

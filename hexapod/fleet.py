@@ -3,9 +3,9 @@
 :func:`estimate_many` runs one *job* per recording and writes one result file per input
 into an output folder. A job is any picklable callable ``job(path, out_path) -> dict``
 returning a small summary (plain values; ``"samples"`` is reported when present); the
-default, :func:`estimate_file`, is the pipeline of ``hexapod estimate`` on the default
-machine. A job that raises does not stop the others: its file is reported as failed,
-by name, with the one-line error.
+default, :func:`estimate_file`, is the causal :meth:`PoseEstimator.run` on the default
+machine, written in the result format of ``hexapod estimate``. A job that raises does
+not stop the others: its file is reported as failed, by name, with the one-line error.
 
 Where the jobs run:
 
@@ -63,7 +63,9 @@ def cached_machine(hexapod: Hexapod | None = None) -> tuple[Hexapod, ForwardSolv
     from hexapod.model import Hexapod
     from kinematics.forward import ForwardSolver
 
-    cache: dict[str, tuple[Hexapod, ForwardSolver]] = _LOCAL.__dict__.setdefault("machines", {})
+    if not hasattr(_LOCAL, "machines"):
+        _LOCAL.machines = {}
+    cache: dict[str, tuple[Hexapod, ForwardSolver]] = _LOCAL.machines
     key = "default" if hexapod is None else json.dumps(hexapod.geometry.to_dict(), sort_keys=True)
     if key not in cache:
         machine = Hexapod.default() if hexapod is None else hexapod
