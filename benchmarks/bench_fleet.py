@@ -26,6 +26,15 @@ from hexapod.io import read_results, write_recording
 from hexapod.twin import simulate_hexapod
 
 
+def cpu_pressure() -> float | None:
+    """Linux PSI: % of the last 10 s in which some runnable task waited for a CPU (None: n/a)."""
+    try:
+        first = Path("/proc/pressure/cpu").read_text().split()
+    except OSError:
+        return None
+    return float(first[1].split("=")[1])
+
+
 def simulate(folder: Path, n: int) -> float:
     """Write ``n`` circle recordings (seeds 0..n-1) into ``folder``; return the wall time [s]."""
     hexapod = Hexapod.default()
@@ -66,7 +75,8 @@ def main(argv: list[str]) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         (root / "in").mkdir()
-        figures: dict = {"load_average_1min_at_start": os.getloadavg()[0], "recordings": n,
+        figures: dict = {"load_average_1min_at_start": os.getloadavg()[0],
+                         "cpu_pressure_pct_at_start": cpu_pressure(), "recordings": n,
                          "simulate_s": simulate(root / "in", n)}
         serial = estimate_many(root / "in", root / "serial", processes=1, progress=False)
         reference = arrays(root / "serial")
@@ -99,6 +109,10 @@ def markdown(f: dict) -> str:
         "the Dask cluster is a LocalCluster of 2 worker processes × 1 thread, its start-up "
         f"({f['dask_cluster_start_s']:.1f} s) not included. Simulating the recordings took "
         f"{f['simulate_s']:.0f} s.",
+        "",
+        f"CPU pressure at the start: {f['cpu_pressure_pct_at_start']} % of the time some task "
+        "waited for a CPU. When it is near 100 % the cores are saturated by other work and "
+        "a second worker adds little or nothing; the figure to read then is the last column.",
         "",
         "| backend | wall [s] | speed-up | per file, median / max [s] | failed | "
         "results identical to serial |",
