@@ -111,8 +111,9 @@ def markdown(f: dict) -> str:
         f"{f['simulate_s']:.0f} s.",
         "",
         f"CPU pressure at the start: {f['cpu_pressure_pct_at_start']} % of the time some task "
-        "waited for a CPU. When it is near 100 % the cores are saturated by other work and "
-        "a second worker adds little or nothing; the figure to read then is the last column.",
+        "waited for a CPU. Near 100 % the cores are saturated by other work and this "
+        "benchmark's processes share one slice of them, so the parallel rows show their "
+        "overhead rather than a speed-up; what they do show is the last column.",
         "",
         "| backend | wall [s] | speed-up | per file, median / max [s] | failed | "
         "results identical to serial |",

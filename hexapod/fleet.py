@@ -13,7 +13,8 @@ Where the jobs run:
   workers must see the input and output paths (a shared file system on a cluster);
 - otherwise a ``concurrent.futures.ProcessPoolExecutor`` of ``processes`` workers
   (default: one per CPU), started with ``spawn`` so no worker inherits the parent's
-  threads or compiled-code handles;
+  threads or compiled-code handles, each with one BLAS thread
+  (:data:`WORKER_ENVIRONMENT`);
 - ``processes=1``: serially in this process.
 
 Each worker builds the machine and its forward-kinematics solver once (a cache keyed by
@@ -30,8 +31,9 @@ import os
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
@@ -47,6 +49,10 @@ if TYPE_CHECKING:
 
 #: Suffixes of the recordings picked up from a directory.
 RECORDING_SUFFIXES = (".csv", ".npz")
+
+#: Thread-pool sizes given to spawned workers unless the user set them: one BLAS/OpenMP
+#: thread per worker, as Dask's nanny does, since the workers already fill the cores.
+WORKER_ENVIRONMENT = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 Job = Callable[[Path, Path], dict[str, Any]]
 
@@ -192,6 +198,18 @@ def resolve_recordings(paths: str | os.PathLike[str] | Iterable[str | os.PathLik
     return found
 
 
+@contextmanager
+def _worker_environment() -> Iterator[None]:
+    """Set :data:`WORKER_ENVIRONMENT` (where unset) while worker processes are spawned."""
+    added = {k: v for k, v in WORKER_ENVIRONMENT.items() if k not in os.environ}
+    os.environ.update(added)
+    try:
+        yield
+    finally:
+        for k in added:
+            os.environ.pop(k, None)
+
+
 def _failed(path: Path, out_path: Path, exc: BaseException, wall_s: float) -> FileOutcome:
     lines = str(exc).strip().splitlines()
     error = f"{type(exc).__name__}: {lines[0]}" if lines else type(exc).__name__
@@ -300,8 +318,9 @@ def estimate_many(
             n = min(processes or os.cpu_count() or 1, len(files))
             backend = f"{n} processes"
             with ProcessPoolExecutor(n, mp_context=get_context("spawn")) as pool:
-                pending = {pool.submit(_run_one, job, p, o): i
-                           for i, (p, o) in enumerate(zip(files, targets, strict=True))}
+                with _worker_environment():  # the pool spawns its workers on submit
+                    pending = {pool.submit(_run_one, job, p, o): i
+                               for i, (p, o) in enumerate(zip(files, targets, strict=True))}
                 for future in as_completed(pending):
                     done(pending[future], future)
     finally:
@@ -312,6 +331,7 @@ def estimate_many(
 
 __all__ = [
     "RECORDING_SUFFIXES",
+    "WORKER_ENVIRONMENT",
     "FileOutcome",
     "FleetReport",
     "cached_machine",
