@@ -84,17 +84,25 @@ def estimate_file(path: Path, out_path: Path) -> dict[str, Any]:
     """The default job: causal pose estimate of one recording on the default machine.
 
     Reads ``path`` (:func:`hexapod.io.read_recording`), runs
-    ``PoseEstimator(hexapod).run(recording)`` and writes the result file ``out_path``
-    (the format of ``hexapod estimate``). Returns ``{"samples", "flagged"}``.
+    ``PoseEstimator(hexapod).run(recording)`` (which identifies the struts on
+    the recording itself) and writes the result file ``out_path`` (the format
+    of ``hexapod estimate``, the identification in its metadata). Returns
+    ``{"samples", "flagged"}``.
     """
     from hexapod.cli.estimate_command import write_trajectory
     from hexapod.io import read_recording
+    from hexapod.io.metadata import json_safe
     from hexapod.pipeline import PoseEstimator
 
     recording = read_recording(path)
     hexapod, solver = cached_machine()
-    trajectory = PoseEstimator(hexapod, solver=solver).run(recording)
-    write_trajectory(out_path, trajectory, f"hexapod fleet {Path(path).name}: fused, causal")
+    estimator = PoseEstimator(hexapod, solver=solver)
+    trajectory = estimator.run(recording)
+    extra = {"model_source": estimator.settings.model_source}
+    if estimator.identification is not None:
+        extra.update(estimator.identification.model_tables())
+    write_trajectory(out_path, trajectory, f"hexapod fleet {Path(path).name}: fused, causal",
+                     extra=json_safe(extra))
     return {"samples": len(trajectory), "flagged": int(np.count_nonzero(trajectory.flags))}
 
 

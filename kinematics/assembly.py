@@ -50,7 +50,8 @@ from scipy.stats import qmc
 from kinematics.errors import KinematicsError
 from kinematics.forward import FKStatus, ForwardSolver
 
-#: Two converged poses closer than this (max |Δp| [m] + |Δq| over quaternion signs) are one mode.
+#: Two converged poses closer than this (max |Δp| in machine sizes (``length_scale``) + |Δq|
+#: over quaternion signs) are one mode: the same modes merge whatever the length unit.
 DEDUPE_TOL = 1e-6
 #: Newton steps allowed per start: far starts need more than a warm start.
 MULTISTART_MAX_ITER = 60
@@ -60,7 +61,7 @@ ROUND_STARTS = 512
 MIN_STARTS = 1024
 #: Starts seeded around each new mode, and their spread: translation as a fraction of the
 #: mean strut length, rotation [rad].
-LOCAL_STARTS = 8
+LOCAL_STARTS = 16
 LOCAL_SPREAD = 0.1
 
 
@@ -180,27 +181,33 @@ def _canonical(poses: np.ndarray) -> np.ndarray:
     return np.concatenate([poses[:, :3], q], axis=1)
 
 
-def _distances(canon: np.ndarray, reps: np.ndarray) -> np.ndarray:
-    """(n, m) mode distance (see ``DEDUPE_TOL``) between canonical rows and representatives."""
-    dp = np.abs(canon[:, None, :3] - reps[None, :, :3]).max(axis=2)
+def _distances(canon: np.ndarray, reps: np.ndarray, scale: float = 1.0) -> np.ndarray:
+    """(n, m) mode distance (see ``DEDUPE_TOL``) between canonical rows and representatives.
+
+    Translations count in units of the machine's size ``scale`` [m], so the
+    same tolerance merges the same modes whatever the model's length unit.
+    """
+    dp = np.abs(canon[:, None, :3] - reps[None, :, :3]).max(axis=2) / scale
     dq = np.minimum(np.abs(canon[:, None, 3:] - reps[None, :, 3:]).max(axis=2),
                     np.abs(canon[:, None, 3:] + reps[None, :, 3:]).max(axis=2))
     return dp + dq
 
 
-def _dedupe(poses: np.ndarray, tol: float,
-            reps: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def _dedupe(poses: np.ndarray, tol: float, reps: np.ndarray | None = None,
+            scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
     """Representatives (m, 7), extending ``reps``, and the representative index of every row."""
     canon = _canonical(poses)
+    key = canon.copy()
+    key[:, :3] /= scale
     # converged rows of one mode agree to round-off: snapping to a grid far finer than
     # ``tol`` leaves a few distinct rows per mode, which the greedy clustering below merges
-    _, first, inverse = np.unique(np.round(canon / (0.01 * tol)), axis=0, return_index=True,
+    _, first, inverse = np.unique(np.round(key / (0.01 * tol)), axis=0, return_index=True,
                                   return_inverse=True)
     unique = canon[first]
     reps = np.empty((0, 7)) if reps is None else reps
     labels = np.full(len(unique), -1, dtype=np.int64)
     if len(reps) and len(unique):
-        d = _distances(unique, reps)
+        d = _distances(unique, reps, scale)
         j = d.argmin(axis=1)
         near = d[np.arange(len(unique)), j] < tol
         labels[near] = j[near]
@@ -208,7 +215,7 @@ def _dedupe(poses: np.ndarray, tol: float,
     m = len(reps)
     while (free := np.flatnonzero(labels < 0)).size:
         rep = unique[free[0]]
-        labels[free[_distances(unique[free], rep[None])[:, 0] < tol]] = m
+        labels[free[_distances(unique[free], rep[None], scale)[:, 0] < tol]] = m
         new.append(rep[None])
         m += 1
     return np.concatenate(new, axis=0), labels[inverse.reshape(-1)]
@@ -305,7 +312,7 @@ def solve_all(
         n_conv += int(np.count_nonzero(res.ok | singular))
         singular_kappa.append(res.condition[singular])
         m_before = len(reps)
-        reps, labels = _dedupe(res.poses[res.ok], dedupe_tol, reps)
+        reps, labels = _dedupe(res.poses[res.ok], dedupe_tol, reps, solver.anchors.length_scale)
         grow = len(reps) - m_before
         hits = np.r_[hits, np.zeros(grow, dtype=np.int64)] + np.bincount(labels, minlength=len(reps))
         cond_sum = np.r_[cond_sum, np.zeros(grow)] + np.bincount(
