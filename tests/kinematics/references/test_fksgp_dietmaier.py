@@ -1,4 +1,4 @@
-"""Dietmaier's 40-real-solution platform as published with fkSGP, solved in m and in mm.
+"""Dietmaier's 40-real-solution platform as published with fkSGP, solved in m, mm and µm.
 
 Source: ``martyushev/fkSGP``, ``python/test1_fkSGP.py`` (the commented "40 real roots by
 P. Dietmaier" case: base points ``X``, platform points ``x``, and ``L`` given there as the
@@ -26,19 +26,21 @@ x = np.array([[0, 0, 0], [0.542805, 0, 0], [0.956919, -0.528915, 0], [0.665885, 
 L_SQUARED = np.array([1, 0.645275, 1.086284, 1.503439, 1.281933, 0.771071]) ** 2
 
 
-def test_dietmaier_40_modes_in_mm_match_those_in_m():
+def test_dietmaier_40_modes_in_mm_and_um_match_those_in_m():
     lengths = np.sqrt(L_SQUARED)  # fkSGP takes squared lengths; the solver takes lengths
     modes = {}
-    for unit, k in (("m", 1.0), ("mm", 1000.0)):
+    for unit, k in (("m", 1.0), ("mm", 1000.0), ("um", 1e6)):
         solver = ForwardSolver.from_model(minimal_model(k * X, k * x))
         modes[unit] = solve_all(solver, k * lengths, n_starts=5000, seed=0)
         assert modes[unit].count == 40, unit
         got = strut_lengths(k * X, k * x, modes[unit].poses)
         assert np.abs(got / (k * lengths) - 1).max() < 1e-12
-    # the same 40 poses: match each mm mode to its m mode
-    m, mm = modes["m"].poses, modes["mm"].poses.copy()
-    mm[:, :3] /= 1000.0
-    for pose in mm:
-        err = [np.linalg.norm(pin.log6(pin.XYZQUATToSE3(pose).inverse() * pin.XYZQUATToSE3(ref)).vector)
-               for ref in m]
-        assert min(err) < 1e-9
+    # the same 40 poses: match each mm and um mode to its m mode
+    m = modes["m"].poses
+    for unit, k in (("mm", 1000.0), ("um", 1e6)):
+        other = modes[unit].poses.copy()
+        other[:, :3] /= k
+        for pose in other:
+            err = [np.linalg.norm(pin.log6(pin.XYZQUATToSE3(pose).inverse()
+                                           * pin.XYZQUATToSE3(ref)).vector) for ref in m]
+            assert min(err) < 1e-9, unit
