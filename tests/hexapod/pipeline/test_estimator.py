@@ -201,3 +201,36 @@ def test_vectorised_accel_conversion_equals_per_strut(hexapod: Hexapod, solver: 
     expected = [float(compensate_temperature(si[i], temps[i], specs[i])) for i in range(6)]
     np.testing.assert_array_equal(a, expected)
     np.testing.assert_array_equal(saturated, np.abs(si) >= est.context.accel_range)
+
+
+@pytest.mark.parametrize(("call", "message"), [
+    (lambda h, s: PoseEstimator(None), r"hexapod: None; expected a hexapod.Hexapod"),  # type: ignore[arg-type]
+    (lambda h, s: PoseEstimator(h, {"coupling": False}, solver=s),
+     r"settings: \{'coupling': False\}; expected EstimatorSettings, a Config"),
+    (lambda h, s: PoseEstimator(h, solver="fast"), r"solver: 'fast'; expected a kinematics.ForwardSolver"),  # type: ignore[arg-type]
+    (lambda h, s: PoseEstimator(h, solver=s).run(None), r"recording: None; expected a hexapod.io.Recording"),  # type: ignore[arg-type]
+    (lambda h, s: PoseEstimator(h, solver=s, dt=-1.0), r"dt: -1.0 s; expected a finite period > 0"),
+    (lambda h, s: PoseEstimator(h, solver=s).step("now", np.ones(6), np.ones(6)),
+     r"t: 'now'; expected a finite time in s"),
+    (lambda h, s: PoseEstimator(h, solver=s).step(0.0, "x", np.ones(6)),
+     r"encoders: 'x'; expected \(6,\) numbers in m"),
+    (lambda h, s: PoseEstimator(h, model=42, solver=s),
+     r"model: 42; expected a MachineIdentification, a model file path or a Config"),
+])
+def test_bad_arguments_raise_the_projects_errors(hexapod: Hexapod, solver: ForwardSolver,
+                                                 call, message: str) -> None:  # type: ignore[no-untyped-def]
+    from hexapod.errors import HexapodError
+
+    with pytest.raises(HexapodError, match=message):
+        call(hexapod, solver)
+
+
+def test_a_conservative_stream_warns_once_and_flags_no_model(hexapod: Hexapod,
+                                                             solver: ForwardSolver,
+                                                             short_run: TwinRun) -> None:
+    rec = short_run.recording
+    est = PoseEstimator(hexapod, solver=solver)
+    with pytest.warns(UserWarning, match="no identified strut model") as caught:
+        estimates = [est.step(rec.t[k], rec.encoders[k], rec.accels[k]) for k in range(5)]
+    assert len(caught) == 1
+    assert all(e.flags & PoseFlag.NO_MODEL for e in estimates)
