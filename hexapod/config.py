@@ -13,6 +13,8 @@ paper's sensors)::
                                # strut model of all six struts (StrutModelSpec fields)
     [estimator.strut3]         # per-strut model overrides (what identification writes)
     [estimator.initial_std]    # prior std per filter state
+    [actuators]                # what the encoder columns are: absolute lengths, changes from a
+                               # neutral length, or counts (hexapod.actuators.ActuatorConvention)
     [identification.strut3]    # what identification found (values, stds, source)
     [compensation.strut3]      # encoder compensation (backlash, lead-error table)
     [calibration]              # geometric calibration report
@@ -56,8 +58,8 @@ DEFAULT_CONFIG = Path(__file__).with_name("data") / "default.toml"
 ACCEL_UNITS = ("m/s2", "g", "V")
 N_STRUTS = 6
 #: Sections of a model file.
-SECTIONS: tuple[str, ...] = ("geometry", "sensors", "estimator", "identification", "compensation",
-                             "calibration", "strut_bed", "twin", "budget")
+SECTIONS: tuple[str, ...] = ("geometry", "actuators", "sensors", "estimator", "identification",
+                             "compensation", "calibration", "strut_bed", "twin", "budget")
 
 
 @dataclass(frozen=True)
@@ -111,6 +113,9 @@ class Config:
     estimator: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
     #: The raw ``[budget]`` table, read by ``hexapod.budget.BudgetSpec.from_dict`` (which checks it).
     budget: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+    #: ``[actuators]``: what the encoder columns are (absolute lengths, changes from a
+    #: neutral length, counts), read by ``hexapod.actuators.ActuatorConvention.from_dict``.
+    actuators: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
     #: ``[identification]``, ``[compensation]``, ``[calibration]``: what commissioning wrote.
     identification: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
     compensation: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
@@ -202,7 +207,8 @@ def _config_from(data: Mapping[str, Any]) -> Config:
     bed = _build(StrutBedSpec, {**twin, "encoder": encoders[0], "accelerometer": accels[0],
                                 "move": move}, "twin")
     raw = {name: _frozen_table(_table(data, name, name))
-           for name in ("estimator", "budget", "identification", "compensation", "calibration")}
+           for name in ("estimator", "budget", "identification", "compensation", "calibration",
+                        "actuators")}
     config = Config(geometry=geometry, accelerometers=accels, encoders=encoders,
                     strut_bed=filter_config, twin=bed, **raw)
     # Checked now, so a bad key is reported when the file is read, not mid-run.

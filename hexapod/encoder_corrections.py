@@ -1,6 +1,9 @@
-"""What commissioning learnt about the encoders, applied at the edge: compensation and offsets.
+"""What the model file says about the encoder columns, applied at the edge: units, compensation, offsets.
 
-The machine model file may hold, per strut, an encoder compensation
+The machine model file may declare what the encoder columns are
+(``[actuators]``: absolute strut lengths, length changes from a neutral
+length, or encoder counts with a scale and a zero, in any length unit;
+:class:`hexapod.actuators.ActuatorConvention`), and may hold, per strut, an encoder compensation
 (``[compensation.strutN]``: backlash play and lead-error table, learnt by
 ``hexapod compensate``) and, from geometric calibration, the struts' length
 offsets (``[calibration] length_offsets_m``: anchor-to-anchor length =
@@ -19,6 +22,7 @@ import numpy as np
 
 from estimation.compensation import EncoderCompensation
 from estimation.errors import ConfigError
+from hexapod.actuators import ActuatorConvention
 from hexapod.io.recording import Recording
 
 if TYPE_CHECKING:
@@ -63,25 +67,35 @@ class EncoderCorrections:
         Six :class:`~estimation.compensation.EncoderCompensation`, or None.
     length_offsets_m
         ``(6,)`` added to each (compensated) reading [m].
+    actuators
+        What the encoder columns are (None: absolute lengths in m), converted
+        to lengths before anything else.
     """
 
     compensations: tuple[EncoderCompensation, ...] | None
     length_offsets_m: np.ndarray
+    actuators: ActuatorConvention | None = None
 
     @classmethod
     def from_config(cls, config: Config) -> EncoderCorrections:
         """The corrections the model file ``config`` holds (checked: errors name the key)."""
+        actuators = ActuatorConvention.from_dict(config.actuators) if config.actuators else None
+        if actuators is not None and actuators.kind == "absolute" and actuators.units == "m":
+            actuators = None
         return cls(compensations_from_table(config.compensation),
-                   length_offsets_from_table(config.calibration))
+                   length_offsets_from_table(config.calibration), actuators)
 
     @property
     def active(self) -> bool:
         """True when there is something to correct."""
-        return self.compensations is not None or bool(np.any(self.length_offsets_m))
+        return (self.compensations is not None or bool(np.any(self.length_offsets_m))
+                or self.actuators is not None)
 
     def describe(self) -> str:
         """One line: what is applied."""
         parts = []
+        if self.actuators is not None:
+            parts.append(f"readings converted from {self.actuators.kind} ({self.actuators.units})")
         if self.compensations is not None:
             parts.append("encoder compensation (" + ", ".join(
                 sorted({c.method for c in self.compensations})) + ")")
@@ -95,6 +109,8 @@ class EncoderCorrections:
             return recording
         from hexapod.compensation import compensate_recording
 
+        if self.actuators is not None:
+            recording = replace(recording, encoders=self.actuators.to_lengths(recording.encoders))
         out = recording if self.compensations is None else compensate_recording(
             recording, self.compensations)
         return replace(out, encoders=out.encoders + self.length_offsets_m)

@@ -90,14 +90,14 @@ def run(args: argparse.Namespace) -> int:
         settings = settings_with_model(settings, args.model)
     recording = _files.convert_recording(recording, time_units=args.time_units,
                                          length_units=args.length_units)
-    _files.check_six_strut_units(recording, hexapod, accel_units=settings.accel_units,
-                                 accelerometers=settings.accelerometers)
-    for line in recording.notes:
-        _files.note(line)
     corrections = EncoderCorrections.from_config(config)
     if corrections.active:
         recording = corrections.apply(recording)
         _files.note(f"encoders corrected by the model file: {corrections.describe()}")
+    _files.check_six_strut_units(recording, hexapod, accel_units=settings.accel_units,
+                                 accelerometers=settings.accelerometers)
+    for line in recording.notes:
+        _files.note(line)
     progress = len(recording) > PROGRESS_MIN_SAMPLES
     extra: dict[str, object] = {"model_source": settings.model_source}
     if not settings.identified and not args.no_identify:
