@@ -103,6 +103,30 @@ class EncoderCorrections:
             parts.append(f"length offsets up to {np.abs(self.length_offsets_m).max() * 1e6:.1f} um")
         return " and ".join(parts) if parts else "none"
 
+    @classmethod
+    def none(cls) -> EncoderCorrections:
+        """Nothing to correct: absolute lengths in m, no compensation, no offsets."""
+        return cls(None, np.zeros(6), None)
+
+    def step(self, nut: np.ndarray | None, encoders: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One sample ``(6,)`` corrected as :meth:`apply` corrects a recording: ``(nut, lengths)``.
+
+        ``nut`` ``(6,)`` is the backlash plays' state after the previous
+        sample (None at the first: the plays start centred, so until a strut's
+        play is first taken up its reading may be off by up to half the play,
+        where :meth:`apply` looks ahead to the first motion). Returns the new
+        state and the corrected lengths [m].
+        """
+        lengths = encoders if self.actuators is None else self.actuators.to_lengths(encoders)
+        if self.compensations is None:
+            return np.zeros(6) if nut is None else nut, lengths + self.length_offsets_m
+        half = np.array([0.5 * c.backlash_m for c in self.compensations])
+        previous = lengths if nut is None else nut
+        nut = np.minimum(np.maximum(previous, lengths - half), lengths + half)
+        lead = np.array([float(c.lead_correction(np.array([lengths[i]]))[0])
+                         for i, c in enumerate(self.compensations)])
+        return nut, nut + lead + self.length_offsets_m
+
     def apply(self, recording: Recording) -> Recording:
         """``recording`` with its encoders compensated and offset (itself if nothing applies)."""
         if not self.active:

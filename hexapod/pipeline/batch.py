@@ -117,6 +117,9 @@ def run_recording(
     if smooth and estimator.settings.filter_mode != "full":
         raise ConfigError("smooth: needs filter_mode 'full' (the steady filter keeps no "
                           "covariance history)")
+    # The model file's encoder corrections, on the whole recording (the plays'
+    # start looked up from the first motion, as a batch can).
+    recording = estimator.corrections.apply(recording)
     if identify is None:
         identify = not estimator.settings.identified
     if identify:
@@ -156,7 +159,7 @@ def run_recording(
     state = estimator.state
     for k in range(n):
         sample = estimator.sample(recording.t[k], recording.encoders[k], recording.accels[k],
-                                  None if temps is None else temps[k])
+                                  None if temps is None else temps[k], corrected=True)
         if faults is not None and faulty[k].any():
             sample = sample._replace(accel_ok=sample.accel_ok & ~accel_faulty[k],
                                      flags=sample.flags | strut_flags(faulty[k],

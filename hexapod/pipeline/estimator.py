@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from estimation.errors import ConfigError, DataError
+from hexapod.encoder_corrections import EncoderCorrections
 from hexapod.io.recording import Recording
 from hexapod.io.results import PoseFlag
 from hexapod.model import Hexapod
@@ -78,6 +79,11 @@ class PoseEstimator:
     compiled_step
         Run the common case of :meth:`step` as one compiled function (same
         numbers, several times faster) when a C compiler is available.
+    corrections
+        What the encoder columns are and their compensation and offsets
+        (:class:`hexapod.encoder_corrections.EncoderCorrections`), applied to
+        every sample first; default: those of the model file ``settings`` or
+        ``model`` is (a ``Config`` or a path), else none.
     """
 
     def __init__(
@@ -89,17 +95,28 @@ class PoseEstimator:
         dt: float = 1e-3,
         solver: ForwardSolver | None = None,
         compiled_step: bool = True,
+        corrections: EncoderCorrections | None = None,
     ) -> None:
         if not isinstance(hexapod, Hexapod):
             raise ConfigError(f"hexapod: {hexapod!r}; expected a hexapod.Hexapod "
                               "(Hexapod.default(), Hexapod.from_urdf(path))")
         self.hexapod = hexapod
         self.compiled_step = bool(compiled_step)
+        from hexapod.config import Config, load_config
+
+        if isinstance(model, (str, os.PathLike)):
+            model = load_config(model)
+        if corrections is None:
+            source = settings if isinstance(settings, Config) else model
+            corrections = EncoderCorrections.from_config(source) if isinstance(source, Config) \
+                else EncoderCorrections.none()
+        elif not isinstance(corrections, EncoderCorrections):
+            raise ConfigError(f"corrections: {corrections!r}; expected EncoderCorrections or None")
+        #: Applied to the encoder readings of every sample first.
+        self.corrections = corrections
         if settings is None:
             settings = EstimatorSettings()
         elif not isinstance(settings, EstimatorSettings):
-            from hexapod.config import Config
-
             if not isinstance(settings, Config):
                 raise ConfigError(f"settings: {settings!r}; expected EstimatorSettings, a Config "
                                   "(hexapod.config.load_config) or None")
@@ -157,8 +174,11 @@ class PoseEstimator:
         return accelerations_si(self.settings, self.context.accel_range, accels, temperatures)
 
     def sample(self, t: float, encoders: object, accels: object,
-               temperatures: object | None = None) -> Sample:
+               temperatures: object | None = None, *, corrected: bool = False) -> Sample:
         """Check and convert one sample at the edge; the flags it raises before any filtering.
+
+        The encoders are converted and compensated by :attr:`corrections`
+        unless ``corrected`` (a recording corrected as a whole already).
 
         Raises
         ------
@@ -171,6 +191,9 @@ class PoseEstimator:
             raise DataError(f"t: {t!r}; expected a finite time in s")
         t = float(t)
         enc = _vector("encoders", encoders, "m")
+        nut = None
+        if not corrected and self.corrections.active:
+            nut, enc = self.corrections.step(self.state.encoder_nut, enc)
         acc_raw = _vector("accels", accels, self.settings.accel_units)
         temps = None if temperatures is None else _vector("temperatures", temperatures, "degC")
         acc, saturated = self.accelerations(acc_raw, temps)
@@ -191,7 +214,7 @@ class PoseEstimator:
         t0 = t if not state.started else state.t0
         if t - t0 < settings.warmup_s:
             flags |= PoseFlag.WARMUP
-        return Sample(t, enc, acc, ~saturated, saturated, restart, flags)
+        return Sample(t, enc, acc, ~saturated, saturated, restart, flags, nut)
 
     # ------------------------------------------------------------------ streaming
     def step(
@@ -240,6 +263,8 @@ class PoseEstimator:
         if out is None:
             out = numpy_step(self.context, self.state, sample)
         self.state, estimate = out
+        if sample.nut is not None:
+            self.state.encoder_nut = sample.nut
         return self.monitor.observe(self.state, estimate)
 
     # ------------------------------------------------------------------ batch

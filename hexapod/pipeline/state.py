@@ -59,6 +59,9 @@ class EstimatorState:
         [m/s²]) and their predicted variances, before any gate.
     monitor
         The consistency monitor's own state (None until the first update).
+    encoder_nut
+        ``(6,)`` the encoder compensation's backlash plays (None before the
+        first sample, or without compensation).
     epoch
         Counts the starts; a compiled kernel reloads its constants when it changes.
     """
@@ -84,6 +87,7 @@ class EstimatorState:
     innovations: np.ndarray = field(init=False)
     innovation_variances: np.ndarray = field(init=False)
     monitor: object | None = None
+    encoder_nut: np.ndarray | None = None
     epoch: int = 0
 
     def __post_init__(self) -> None:

@@ -53,6 +53,9 @@ class Sample(NamedTuple):
         True: start the filters afresh at this sample (first sample, a time gap).
     flags
         Flag bits the estimator decided before the kernel (time, faults, model).
+    nut
+        ``(6,)`` the encoder compensation's backlash state after this sample
+        (None without compensation): the estimator keeps it once the sample is taken.
     """
 
     t: float
@@ -62,6 +65,7 @@ class Sample(NamedTuple):
     saturated: np.ndarray
     restart: bool
     flags: int
+    nut: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)

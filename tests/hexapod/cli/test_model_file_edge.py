@@ -65,3 +65,29 @@ def test_bad_tables_are_refused_when_the_file_is_read(tmp_path: Path, tables: di
     path.write_text(tomli_w.dumps(tables))
     with pytest.raises(ConfigError, match=message):
         load_config(path)
+
+
+def test_the_api_applies_the_model_files_edge_in_run_and_in_step(
+        session_recording: Path, tmp_path: Path) -> None:
+    import warnings
+
+    from hexapod.model import Hexapod
+    from hexapod.pipeline import PoseEstimator
+
+    rec = read_recording(session_recording)
+    neutral = HexapodGeometry.default().home_lengths
+    model = tmp_path / "machine.toml"
+    model.write_text(tomli_w.dumps({"actuators": {"kind": "relative", "units": "mm",
+                                                  "reference_m": neutral.tolist()}}))
+    relative = replace(rec, encoders=(rec.encoders - neutral) * 1e3)
+    hexapod = Hexapod.default()
+    expected = PoseEstimator(hexapod).run(rec, identify=False)
+    config = load_config(model)
+    batch = PoseEstimator(hexapod, config).run(relative, identify=False)
+    np.testing.assert_allclose(batch.poses, expected.poses, rtol=0, atol=1e-12)
+    stream = PoseEstimator(hexapod, config, dt=relative.dt)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the conservative model's warning
+        last = [stream.step(relative.t[k], relative.encoders[k], relative.accels[k],
+                            relative.temperatures[k]) for k in range(len(relative))][-1]
+    np.testing.assert_allclose(last.lengths, expected.lengths[-1], rtol=0, atol=1e-12)
