@@ -97,6 +97,34 @@ def sensor_sources(
     )
 
 
+def compensated_sources(sources: tuple[ErrorSource, ...], config: Config) -> tuple[ErrorSource, ...]:
+    """``sources`` with the encoder's systematic errors as the model file's compensation leaves them.
+
+    With a ``[compensation]`` (``hexapod compensate``) the lead error is
+    corrected: the cumulative row goes to zero and the once-per-turn row
+    carries what the compensation's fit left (its residual RMS, as the std of
+    an arcsine of amplitude ``√2·rms``); the backlash row carries the
+    uncertainty of the play it subtracts. Without one, ``sources`` unchanged.
+    """
+    from hexapod.encoder_corrections import compensations_from_table
+
+    compensations = compensations_from_table(config.compensation)
+    if compensations is None:
+        return sources
+    residual = max(c.residual_rms_m for c in compensations)
+    play = max(c.backlash_std_m if c.backlash_identified else c.backlash_m for c in compensations)
+    out = []
+    for source in sources:
+        if isinstance(source, LeadError):
+            source = replace(source, std_m_per_m=0.0)
+        elif isinstance(source, PeriodicLeadError):
+            source = replace(source, amplitude_m=math.sqrt(2.0) * residual)
+        elif isinstance(source, Backlash):
+            source = replace(source, width_m=play)
+        out.append(source)
+    return tuple(out)
+
+
 def _merge_sources(defaults: tuple[ErrorSource, ...], table: Mapping[str, Any]) -> tuple[ErrorSource, ...]:
     exclude = table.get("exclude", [])
     unknown = set(exclude) - set(SOURCE_TYPES)
@@ -224,7 +252,7 @@ class BudgetSpec:
             raise ConfigError(f"budget.sample_rate_hz: {rate!r}; expected > 0 Hz")
         from_config = {"accelerometer": config.accelerometer, "encoder": config.encoder,
                        "filter_spec": estimator_strut_model(config), "backlash_m": config.twin.backlash_m}
-        defaults = sensor_sources(sample_rate_hz=rate, **from_config)
+        defaults = compensated_sources(sensor_sources(sample_rate_hz=rate, **from_config), config)
         sources = _merge_sources(defaults, dict(table.get("sources", {})))
         grid = GridSpec.from_dict(table["grid"]) if "grid" in table else GridSpec()
         return cls(sources=sources, grid=grid, workspace=workspace, sample_rate_hz=rate,
