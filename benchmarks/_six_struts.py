@@ -73,7 +73,7 @@ def six_struts(seeds: list[int]) -> dict:
             row = {"seed": seed, "path": path, "encoder": encoder, "identify_s": seconds,
                    "true_hz": [s.mode_frequency_hz for s in spec.struts],
                    "true_damping": [s.mode_damping for s in spec.struts],
-                   "identified": [bool(s.excited) for s in ident.struts],
+                   "excited": [bool(s.excited) for s in ident.struts],
                    "id_hz": [f.mode_frequency_hz for f in ident.settings.filters],
                    "id_damping": [f.mode_damping for f in ident.settings.filters]}
             for name, settings in (("identified", ident.settings), ("told", told_settings(spec))):
@@ -144,13 +144,13 @@ def markdown(six: dict, divergence: dict, timing: dict) -> str:
         lines.append(f"| {r['seed']} | {r['path']} | {r['encoder']['position_um']:.2f} | "
                      f"{i['position_ratio']:.3f} / {i['orientation_ratio']:.3f} | "
                      f"{t['position_ratio']:.3f} / {t['orientation_ratio']:.3f} | "
-                     f"{i['nees']:.2f} / {t['nees']:.2f} | {z} | {sum(r['identified'])}/6 | "
+                     f"{i['nees']:.2f} / {t['nees']:.2f} | {z} | {sum(r['excited'])}/6 | "
                      f"{r['identify_s']:.1f} |")
     ratio = [r["identified"]["position_ratio"] for r in rows]
     told = [r["told"]["position_ratio"] for r in rows]
     within = sum(a <= 1.1 * b for a, b in zip(ratio, told, strict=True))
     f_err = [abs(f / ft - 1) for r in rows for f, ft, ok in
-             zip(r["id_hz"], r["true_hz"], r["identified"], strict=True) if ok]
+             zip(r["id_hz"], r["true_hz"], r["excited"], strict=True) if ok]
     z_all = np.array([r["identified"]["z_rms"] for r in rows])
     lines += ["",
               f"Identified position ratio within 10 % of the told one on {within} of {len(rows)} "

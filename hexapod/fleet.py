@@ -80,28 +80,37 @@ def cached_machine(hexapod: Hexapod | None = None) -> tuple[Hexapod, ForwardSolv
     return cache[key]
 
 
-def estimate_file(path: Path, out_path: Path) -> dict[str, Any]:
-    """The default job: causal pose estimate of one recording on the default machine.
+def estimate_file(path: Path, out_path: Path, *, config: str | None = None,
+                  smooth: bool = False) -> dict[str, Any]:
+    """The default job: the pose estimate of one recording, as ``hexapod estimate`` makes it.
 
     Reads ``path`` (:func:`hexapod.io.read_recording`), runs
-    ``PoseEstimator(hexapod).run(recording)`` (which identifies the struts on
-    the recording itself) and writes the result file ``out_path`` (the format
-    of ``hexapod estimate``, the identification in its metadata). Returns
+    ``PoseEstimator(hexapod, config).run(recording)`` on the machine of the
+    model file ``config`` (default: the shipped one; its encoder edge applied,
+    the struts identified on the recording itself unless the file holds
+    their models) and writes the result file ``out_path`` (the format of
+    ``hexapod estimate``, the identification in its metadata). Pass options
+    with :func:`functools.partial` (the job stays picklable). Returns
     ``{"samples", "flagged"}``.
     """
     from hexapod.cli.estimate_command import write_trajectory
+    from hexapod.config import load_config
     from hexapod.io import read_recording
     from hexapod.io.metadata import json_safe
+    from hexapod.model import Hexapod
     from hexapod.pipeline import PoseEstimator
 
+    model_file = load_config(config)
     recording = read_recording(path)
-    hexapod, solver = cached_machine()
-    estimator = PoseEstimator(hexapod, solver=solver)
-    trajectory = estimator.run(recording)
+    hexapod, solver = cached_machine(None if config is None
+                                     else Hexapod.from_geometry(model_file.geometry))
+    estimator = PoseEstimator(hexapod, model_file, solver=solver)
+    trajectory = estimator.run(recording, smooth=smooth)
     extra = {"model_source": estimator.settings.model_source}
     if estimator.identification is not None:
         extra.update(estimator.identification.model_tables())
-    write_trajectory(out_path, trajectory, f"hexapod fleet {Path(path).name}: fused, causal",
+    kind = "smoothed" if smooth else "causal"
+    write_trajectory(out_path, trajectory, f"hexapod fleet {Path(path).name}: fused, {kind}",
                      extra=json_safe(extra))
     return {"samples": len(trajectory), "flagged": int(np.count_nonzero(trajectory.flags))}
 

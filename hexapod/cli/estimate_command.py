@@ -28,8 +28,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "TCP errors for encoder-only FK and the fused estimate (with --ablation also without "
         "the gravity/centripetal coupling) and the NEES.",
     )
-    parser.add_argument("recording", type=Path, help="recording (.csv or .npz)")
-    parser.add_argument("--out", type=Path, required=True, help="result file to write")
+    parser.add_argument("recording", type=Path,
+                        help="recording (.csv or .npz), or a folder or glob of them (then --out "
+                        "is a folder, one result per recording)")
+    parser.add_argument("--out", type=Path, required=True, help="result file (or folder) to write")
     parser.add_argument("--smooth", action="store_true",
                         help="write the smoothed (offline) estimate instead of the causal one")
     parser.add_argument("--config", type=Path, default=None,
@@ -50,6 +52,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--ablation", action="store_true",
                         help="with a reference, also run the estimate without the coupling "
                         "(one more pass) for the accuracy table")
+    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                        help="many recordings: run them on this dask.distributed scheduler "
+                        "(e.g. tcp://127.0.0.1:8786); default local processes")
+    parser.add_argument("--processes", type=int, default=None,
+                        help="many recordings, no scheduler: local worker processes (1: serial)")
     parser.set_defaults(func=run)
 
 
@@ -66,8 +73,47 @@ def write_trajectory(path: Path, trajectory: EstimatedTrajectory, command: str |
                          extra=extra)
 
 
+def _many(args: argparse.Namespace) -> int:
+    """A folder or glob of recordings: one result each in the folder ``--out`` (hexapod.fleet)."""
+    import functools
+
+    from hexapod.errors import ConfigError
+    from hexapod.fleet import estimate_file, estimate_many
+
+    unsupported = [name for name, given in (("--model", args.model), ("--accel-units",
+                   args.accel_units), ("--no-coupling", args.no_coupling), ("--ablation",
+                   args.ablation), ("--no-identify", args.no_identify)) if given]
+    if unsupported:
+        raise ConfigError(f"{unsupported[0]}: not available with many recordings; put the machine "
+                          "in --config (a model file) instead")
+    _files.check_output_folder(args.out, inputs=(args.config,))
+    job = functools.partial(estimate_file, config=None if args.config is None else str(args.config),
+                            smooth=args.smooth)
+    client = None
+    if args.scheduler is not None:
+        from dask.distributed import Client
+
+        client = Client(args.scheduler, timeout="10s")
+    try:
+        report = estimate_many(str(args.recording), args.out, job=job, client=client,
+                               processes=args.processes)
+    finally:
+        if client is not None:
+            client.close()
+    print(report.format_table())
+    return 0 if not report.failed else 2
+
+
+def _is_many(path: Path) -> bool:
+    import glob
+
+    return path.is_dir() or glob.has_magic(str(path))
+
+
 def run(args: argparse.Namespace) -> int:
     """Estimate (identifying the struts first if needed), write the results, print the table."""
+    if _is_many(args.recording):
+        return _many(args)
     _files.check_output_file(args.out, inputs=(args.recording, args.config, args.model))
     from hexapod.config import load_config
     from hexapod.encoder_corrections import EncoderCorrections
