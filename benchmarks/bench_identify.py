@@ -33,6 +33,7 @@ from benchmarks._six_struts import timing_10s as six_timing_10s
 from estimation.filters.models import StrutModelSpec
 from estimation.filters.strut_filter import fuse_strut
 from estimation.identification import conservative_spec, identify_strut
+from hexapod.config import load_config
 from hexapod.twin.strut_bed import MoveSpec, StrutBedSpec, simulate_strut_bed
 
 #: Ranges the test struts are drawn from (log-uniform), far from the 27 Hz default.
@@ -48,10 +49,12 @@ def draw_strut(seed: int) -> tuple[float, float]:
     return f, z
 
 
-def _sensor(bed: StrutBedSpec) -> dict[str, float]:
-    """The accelerometer's own response, from its data sheet (known, not fitted)."""
+def _sensor(bed: StrutBedSpec) -> dict[str, object]:
+    """What the bed's model file tells: the accelerometer's own response (its data sheet)
+    and the screw's nut process (the shipped ``[strut_bed]``), known, not fitted."""
     return {"accel_bandwidth_hz": bed.accelerometer.bandwidth_hz,
-            "accel_bandwidth_order": min(bed.accelerometer.bandwidth_order, 4)}
+            "accel_bandwidth_order": min(bed.accelerometer.bandwidth_order, 4),
+            "known": load_config().strut_bed.model}
 
 
 def _error(position: np.ndarray, laser: np.ndarray) -> float:

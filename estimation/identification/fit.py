@@ -100,14 +100,16 @@ SCAN_DAMPING = (0.005, 0.04)
 class _Objective:
     """Negative mean log-likelihood of log-parameters; counts its calls."""
 
-    def __init__(self, base: StrutModelSpec, dt: float, z: np.ndarray, skip: int) -> None:
+    def __init__(self, base: StrutModelSpec, dt: float, z: np.ndarray, skip: int,
+                 fitted: tuple[str, ...] = FITTED) -> None:
         self.base, self.dt, self.z, self.skip = base, dt, z, skip
+        self.fitted = fitted
         self.calls = 0
         self.n = z.shape[0] - skip
         self.nut_max_hz = parameter_bounds(dt)["nut_frequency_hz"][1]
 
     def spec(self, theta: np.ndarray) -> StrutModelSpec:
-        return replace(self.base, **_values(theta, self.nut_max_hz))
+        return replace(self.base, **_values(theta, self.nut_max_hz, self.fitted))
 
     def log_likelihood(self, theta: np.ndarray) -> float:
         self.calls += 1
@@ -121,18 +123,22 @@ class _Objective:
         return -ll / self.n if np.isfinite(ll) else 1e30
 
 
-def _values(theta: np.ndarray, nut_max_hz: float) -> dict[str, float]:
-    values = {k: float(np.exp(v)) for k, v in zip(FITTED, theta, strict=True)}
-    # The nut's corner is searched as a ratio >= 1 to the mode (see the module notes).
-    values["nut_frequency_hz"] = min(values["mode_frequency_hz"] * values["nut_frequency_hz"],
-                                     nut_max_hz)
+def _values(theta: np.ndarray, nut_max_hz: float, fitted: tuple[str, ...] = FITTED
+            ) -> dict[str, float]:
+    values = {k: float(np.exp(v)) for k, v in zip(fitted, theta, strict=True)}
+    if "nut_frequency_hz" in values:
+        # The nut's corner is searched as a ratio >= 1 to the mode (see the module notes).
+        values["nut_frequency_hz"] = min(values["mode_frequency_hz"] * values["nut_frequency_hz"],
+                                         nut_max_hz)
     return values
 
 
-def _theta(spec: StrutModelSpec, bounds: dict[str, tuple[float, float]]) -> np.ndarray:
-    theta = np.array([np.log(np.clip(getattr(spec, k), *bounds[k])) for k in FITTED])
-    theta[FITTED.index("nut_frequency_hz")] = max(
-        np.log(spec.nut_frequency_hz / spec.mode_frequency_hz), 0.0)
+def _theta(spec: StrutModelSpec, bounds: dict[str, tuple[float, float]],
+           fitted: tuple[str, ...] = FITTED) -> np.ndarray:
+    theta = np.array([np.log(np.clip(getattr(spec, k), *bounds[k])) for k in fitted])
+    if "nut_frequency_hz" in fitted:
+        theta[fitted.index("nut_frequency_hz")] = max(
+            np.log(spec.nut_frequency_hz / spec.mode_frequency_hz), 0.0)
     return theta
 
 
@@ -150,13 +156,17 @@ def _hessian(fun: _Objective, theta: np.ndarray, f0: float, h: float) -> np.ndar
 
 def fit_spec(start: StrutModelSpec, dt: float, z: np.ndarray, *,
              frequency_guesses: tuple[float, ...] = (), skip: int = 50,
-             n_scan: int = 16, max_evaluations: int = 300) -> FitResult:
+             n_scan: int = 16, max_evaluations: int = 300,
+             known: tuple[str, ...] = ()) -> FitResult:
     """Fit :data:`FITTED` of ``start`` to ``z`` ``(N, 2)`` = ``[encoder - encoder[0], accel - bias]``.
 
     Parameters
     ----------
     start
         Start values (the fields not fitted are kept).
+    known
+        Fields of :data:`FITTED` held at their ``start`` values (told by the
+        model file, e.g. the nut process); the mode's are always fitted.
     dt
         Sample period [s].
     frequency_guesses
@@ -169,8 +179,11 @@ def fit_spec(start: StrutModelSpec, dt: float, z: np.ndarray, *,
         Cap on the likelihood evaluations of the local search.
     """
     bounds = parameter_bounds(dt)
-    fun = _Objective(start, dt, z, skip)
-    theta0 = _theta(start, bounds)
+    if {"mode_frequency_hz", "mode_damping"} & set(known):
+        raise EstimationError("known: the mode's frequency and damping are what is fitted")
+    fitted = tuple(k for k in FITTED if k not in known)
+    fun = _Objective(start, dt, z, skip, fitted)
+    theta0 = _theta(start, bounds, fitted)
     lo_f, hi_f = bounds["mode_frequency_hz"]
     scan_hz = np.geomspace(max(lo_f, 5.0), hi_f, n_scan)
     candidates = np.concatenate([scan_hz, np.asarray(frequency_guesses, dtype=float)])
@@ -187,8 +200,9 @@ def fit_spec(start: StrutModelSpec, dt: float, z: np.ndarray, *,
     theta0[0] = np.log(np.clip(candidates[i], lo_f, hi_f))
     theta0[1] = np.log(SCAN_DAMPING[j])
     scan_ll = scan.max(axis=1)
-    box = [(np.log(bounds[k][0]), np.log(bounds[k][1])) for k in FITTED]
-    box[FITTED.index("nut_frequency_hz")] = (0.0, np.log(bounds["nut_frequency_hz"][1] / lo_f))
+    box = [(np.log(bounds[k][0]), np.log(bounds[k][1])) for k in fitted]
+    if "nut_frequency_hz" in fitted:
+        box[fitted.index("nut_frequency_hz")] = (0.0, np.log(bounds["nut_frequency_hz"][1] / lo_f))
     res = minimize(fun, theta0, method="L-BFGS-B", bounds=box,
                    options={"maxfun": max_evaluations, "eps": 1e-5, "ftol": 1e-8})
     theta = np.clip(res.x, [b[0] for b in box], [b[1] for b in box])
@@ -196,7 +210,8 @@ def fit_spec(start: StrutModelSpec, dt: float, z: np.ndarray, *,
     H = _hessian(fun, theta, f0, 1e-3)
     lo, hi = np.array(box).T
     at_bound = (theta - lo < 0.02) | (hi - theta < 0.02)
-    log_std = dict(zip(FITTED, _std_from_hessian(H, at_bound), strict=True))
+    log_std = dict(zip(fitted, _std_from_hessian(H, at_bound), strict=True))
+    log_std.update({k: np.inf for k in known})
     return FitResult(spec=fun.spec(theta), log_likelihood=-f0 * fun.n, log_std=log_std,
                      scan_hz=candidates, scan_ll=scan_ll, evaluations=fun.calls)
 

@@ -183,7 +183,8 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
                    r_encoder: float | None = None,
                    prior: StrutModelSpec | None = None,
                    accel_bandwidth_hz: float = 0.0,
-                   accel_bandwidth_order: int = 2) -> StrutIdentification:
+                   accel_bandwidth_order: int = 2,
+                   known: StrutModelSpec | None = None) -> StrutIdentification:
     """Identify one strut's :class:`StrutModelSpec` from a recording.
 
     Parameters
@@ -206,6 +207,12 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
         The accelerometer's own response (its data sheet), known, not fitted:
         without it a 300 Hz sensor's phase lag at a 140 Hz mode reads as a
         wrong mode and damping (0: none; ignored with ``prior``, which carries its own).
+    known
+        A spec whose nut-offset process (``nut_std_m``, ``nut_frequency_hz``,
+        ``nut_damping``) is known from the model file and held, not fitted: a
+        recording cannot size the slow offset the encoder misses, and a nut
+        process fitted freely lets a spurious light mode explain the encoder's
+        own wobble.
 
     Returns
     -------
@@ -263,8 +270,14 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
     start = replace(before, r_accel=r_acc, r_encoder=r_enc) if prior is not None else replace(
         StrutModelSpec(), **_data_start(acc_enc, dt, r_acc, r_enc),
         accel_bandwidth_hz=accel_bandwidth_hz, accel_bandwidth_order=accel_bandwidth_order)
+    held: tuple[str, ...] = ()
+    if known is not None:
+        start = replace(start, nut_std_m=known.nut_std_m, nut_frequency_hz=known.nut_frequency_hz,
+                        nut_damping=known.nut_damping)
+        held = ("nut_std_m", "nut_frequency_hz")
     try:
-        fit = fit_spec(start, dt, z, frequency_guesses=(guess.frequency_hz,), skip=skip)
+        fit = fit_spec(start, dt, z, frequency_guesses=(guess.frequency_hz,), skip=skip,
+                       known=held)
     except EstimationError as exc:
         extra["scale_factor"] = ParameterEstimate(1.0, np.inf, False, "fit failed")
         frf = FrequencyResponse(freq, H, coh, transmissibility(freq, conservative.mode_frequency_hz,
@@ -291,6 +304,9 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
     params: dict[str, ParameterEstimate] = {}
     for k in FITTED:
         value = float(getattr(spec, k))
+        if k in held:
+            params[k] = ParameterEstimate(value, 0.0, False, "given by the model file")
+            continue
         std = value * float(np.expm1(fit.log_std[k])) if np.isfinite(fit.log_std[k]) else np.inf
         at_bound = not (bounds[k][0] * 1.02 < value < bounds[k][1] / 1.02)
         ok = np.isfinite(std) and not at_bound

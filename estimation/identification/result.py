@@ -108,7 +108,8 @@ class StrutIdentification:
             "excited": bool(self.excited), "message": self.message, "source": self.source,
             "dt": float(self.dt), "n_samples": int(self.n_samples),
             "nis_before": float(self.nis_before), "nis_after": float(self.nis_after),
-            "spec": {f.name: float(getattr(self.spec, f.name)) for f in fields(self.spec)},
+            "spec": {f.name: getattr(self.spec, f.name) if f.type in (int, "int")
+                     else float(getattr(self.spec, f.name)) for f in fields(self.spec)},
             "parameters": {k: v.to_dict() for k, v in self.parameters.items()},
         }
         if include_frf:
@@ -133,7 +134,12 @@ class StrutIdentification:
         if unknown:
             raise ConfigError(f"{where}.spec.{unknown[0]}: unknown field; expected one of "
                               f"{sorted(known)}")
-        values = {k: _float(spec_data, k, f"{where}.spec") for k in spec_data}
+        integral = {f.name for f in fields(StrutModelSpec) if f.type in (int, "int")}
+        values: dict[str, Any] = {k: _float(spec_data, k, f"{where}.spec") for k in spec_data}
+        for k in integral & set(values):
+            if values[k] != int(values[k]):
+                raise ConfigError(f"{where}.spec.{k}: {values[k]!r}; expected an integer")
+            values[k] = int(values[k])
         try:
             spec = StrutModelSpec(**values)
         except ConfigError as exc:

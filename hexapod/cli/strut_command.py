@@ -79,7 +79,10 @@ def _accel_m_s2(recording: StrutRecording, config: Config) -> np.ndarray:
 
 
 def identify_recording(recording: StrutRecording, config: Config) -> StrutIdentification:
-    """The strut's model identified on ``recording`` (the accelerometer's data sheet known).
+    """The strut's model identified on ``recording``.
+
+    Known, not fitted: the accelerometer's response (its data sheet) and the
+    screw's nut process (``[strut_bed]``).
 
     A recording identification cannot use (too short, no rest at the start)
     gives the conservative model, marked not identified, with the reason.
@@ -95,7 +98,8 @@ def identify_recording(recording: StrutRecording, config: Config) -> StrutIdenti
         with threadpool_limits(limits=1, user_api="blas"):
             return identify_strut(recording.t, recording.encoder, _accel_m_s2(recording, config),
                                   r_encoder=r_encoder, accel_bandwidth_hz=sensor.bandwidth_hz,
-                                  accel_bandwidth_order=min(sensor.bandwidth_order, 4))
+                                  accel_bandwidth_order=min(sensor.bandwidth_order, 4),
+                                  known=config.strut_bed.model)
     except DataError as exc:
         dt = float(recording.t[1] - recording.t[0]) if recording.t.size > 1 else 1e-3
         return unidentified(str(exc), r_encoder=r_encoder, dt=dt, n_samples=recording.t.size)

@@ -172,7 +172,7 @@ def _identify_one(t: np.ndarray, encoder: np.ndarray, accel: np.ndarray, prior: 
         return identify_strut(t[:usable], encoder[:usable], accel[:usable],
                               r_encoder=prior.r_encoder,
                               accel_bandwidth_hz=prior.accel_bandwidth_hz,
-                              accel_bandwidth_order=prior.accel_bandwidth_order)
+                              accel_bandwidth_order=prior.accel_bandwidth_order, known=prior)
     except DataError as exc:
         return unidentified(str(exc), r_encoder=prior.r_encoder, dt=dt, n_samples=len(t))
 

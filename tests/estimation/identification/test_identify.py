@@ -27,6 +27,16 @@ def strut55():
     return bed, run, identify_strut(run.t, run.encoder, run.accel)
 
 
+@pytest.fixture(scope="module")
+def strut55_known(strut55):
+    """The same strut identified as `hexapod strut` does: the sensor's data sheet and the
+    bed's nut process ([strut_bed]) known, not fitted."""
+    bed, run, _ = strut55
+    known = StrutModelSpec(nut_std_m=4e-6, nut_frequency_hz=100.0, nut_damping=0.4)
+    return bed, run, identify_strut(run.t, run.encoder, run.accel, accel_bandwidth_hz=300.0,
+                                    known=known)
+
+
 def test_recovers_a_known_mode(strut55) -> None:
     _, run, ident = strut55
     p = ident.parameters["mode_frequency_hz"]
@@ -43,8 +53,8 @@ def test_recovers_a_known_mode(strut55) -> None:
     assert ident.parameters["bias_m_s2"].value == pytest.approx(np.mean(run.accel[:500]), abs=1e-3)
 
 
-def test_identified_model_beats_the_encoder_and_the_default(strut55) -> None:
-    bed, run, ident = strut55
+def test_identified_model_beats_the_encoder_and_the_default(strut55_known) -> None:
+    bed, run, ident = strut55_known
     enc = _error(run.encoder, run.laser)
     ident_ratio = _error(fuse_strut(run.t, run.encoder, run.accel, spec=ident.spec,
                                     accelerometer=bed.accelerometer).position, run.laser) / enc
