@@ -114,6 +114,7 @@ class PoseEstimator:
             raise ConfigError(f"corrections: {corrections!r}; expected EncoderCorrections or None")
         #: Applied to the encoder readings of every sample first.
         self.corrections = corrections
+        self._correct = corrections.active
         if settings is None:
             settings = EstimatorSettings()
         elif not isinstance(settings, EstimatorSettings):
@@ -171,7 +172,8 @@ class PoseEstimator:
 
         See :func:`hexapod.pipeline.units.accelerations_si`.
         """
-        return accelerations_si(self.settings, self.context.accel_range, accels, temperatures)
+        return accelerations_si(self.settings, self.context.accel_range, accels, temperatures,
+                                same=self.context.same_accelerometers)
 
     def sample(self, t: float, encoders: object, accels: object,
                temperatures: object | None = None, *, corrected: bool = False) -> Sample:
@@ -192,7 +194,7 @@ class PoseEstimator:
         t = float(t)
         enc = _vector("encoders", encoders, "m")
         nut = None
-        if not corrected and self.corrections.active:
+        if not corrected and self._correct:
             nut, enc = self.corrections.step(self.state.encoder_nut, enc)
         acc_raw = _vector("accels", accels, self.settings.accel_units)
         temps = None if temperatures is None else _vector("temperatures", temperatures, "degC")

@@ -10,8 +10,8 @@ correction, :func:`~hexapod.pipeline.kernels.numpy_step.lean_on_encoder`), and
 stops the gate from rejecting its encoder more than a few samples in a row:
 a wrong model degrades toward the encoder and says so, it never runs away.
 
-The monitor judges every :data:`MONITOR_PERIOD_S` (one sample in ten at
-1 kHz): its window is 0.25 s, so 25 judgements per window keep its
+The monitor judges every :data:`MONITOR_PERIOD_S` (one sample in twenty at
+1 kHz): its window is 0.25 s, so 12 judgements per window keep its
 statistics, and its cost (~50 µs a call) stays a few µs per sample. The
 innovations' variances it is fed are the nominal ones (``r_accel`` not
 inflated): judged against its own inflation it would talk itself out of the
@@ -31,7 +31,7 @@ from hexapod.pipeline.settings import EstimatorSettings
 from hexapod.pipeline.state import EstimatorState
 
 #: Time between two judgements of the monitor [s].
-MONITOR_PERIOD_S = 0.01
+MONITOR_PERIOD_S = 0.02
 
 
 class ModelMonitor:

@@ -11,17 +11,23 @@ from hexapod.pipeline.settings import EstimatorSettings
 
 
 def accelerations_si(settings: EstimatorSettings, accel_range: np.ndarray, accels: np.ndarray,
-                     temperatures: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                     temperatures: np.ndarray | None = None, *, same: bool | None = None
+                     ) -> tuple[np.ndarray, np.ndarray]:
     """Readings ``(..., 6)`` in ``settings.accel_units`` to m/s², and where they saturate.
 
     The readings are converted with each strut's accelerometer spec
     (sensitivity and zero-g for V), then compensated for temperature
     ``(..., 6)`` [°C] when given. Saturation is judged on the converted
     reading itself, before the compensation moves it: ``|a| >= accel_range``
-    ``(6,)`` [m/s²].
+    ``(6,)`` [m/s²]. ``same``: whether the six specs are equal (computed if None;
+    a streaming caller passes it, as comparing six specs costs more than converting).
     """
     units, specs = settings.accel_units, settings.accelerometers
-    same = all(s == specs[0] for s in specs)
+    if units == "m/s2" and temperatures is None:
+        a = np.asarray(accels, dtype=float)
+        return a, np.abs(a) >= accel_range
+    if same is None:
+        same = all(s == specs[0] for s in specs)
     accels = np.asarray(accels, dtype=float)
     if units == "V":
         a = volts_to_acceleration(accels, specs[0]) if same else np.stack(

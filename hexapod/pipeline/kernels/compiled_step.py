@@ -7,8 +7,10 @@ every accelerometer usable, no model mismatch, and — decided inside the compil
 every channel within its gate, the lengths in the stroke and FK converged.
 Otherwise it returns None *without touching the state*, and the numpy step
 takes the sample. The state goes into the function's input buffer and comes
-back from its output buffer at every call (two copies of ~500 floats), so
-the state object is the only place the estimator's state lives.
+back from its output buffer after every step it takes (one copy); the
+state's arrays are then views of the function's input buffer, so the next
+compiled step need not copy them in, and a rejected call (which writes only
+the output buffer) leaves them untouched.
 """
 
 from __future__ import annotations
@@ -50,13 +52,20 @@ class CompiledStep:
         self.layout = step_layout(mode, n)
         self.u = np.zeros(self.layout.n_in)
         self.y = np.zeros(self.layout.n_out)
+        P_shape = (6, n, n) if mode == "full" else (0,)
         self._buf, self._eval = function.buffer()
         self._buf.set_arg(0, memoryview(self.u))
         self._buf.set_res(0, memoryview(self.y))
         self._x, self._P, self._pose, self._J_inv = (self.input(k) for k in ("x", "P", "pose", "J_inv"))
+        n_state = self.layout.n_state
+        self._u_state, self._y_state = self.u[:n_state], self.y[:n_state]
+        #: The input state as the state's arrays: after a step the state *is* these
+        #: views, so the next call need not copy it in (a rejected call writes only ``y``).
+        self.state_views = (self._x.reshape(6, n), self._P.reshape(P_shape if mode == "full"
+                                                                    else (0,)),
+                            self._pose, self._J_inv.reshape(6, 6))
         self.enc, self.acc, self.acc_raw = (self.input(k) for k in ("enc", "acc", "acc_raw"))
         self._ok = self.layout.outputs["ok"][0]
-        P_shape = (6, n, n) if mode == "full" else (0,)
         #: Views of the outputs: x⁻, x, P⁻, P, L, L̇, Σ_L, NIS, Σ_tcp, pose, J⁻¹, κ_F.
         self.outputs = tuple(self.output(k).reshape(shape) for k, shape in (
             ("x_prior", (6, n)), ("x", (6, n)), ("P_prior", P_shape), ("P", P_shape),
@@ -105,13 +114,23 @@ class CompiledStep:
 
     def __call__(self, state: EstimatorState) -> bool:
         """Evaluate on ``state`` and the sample in ``u``; True when the common case holds."""
-        self._x[:] = state.x.ravel()
-        if self.mode == "full":
-            self._P[:] = state.P.ravel()
-        self._pose[:] = state.pose
-        self._J_inv[:] = state.J_inv.ravel()
+        x, P, pose, J_inv = self.state_views
+        if state.x is not x:  # the numpy step took the last sample: load its state
+            x[...] = state.x
+            if self.mode == "full":
+                P[...] = state.P
+            pose[...] = state.pose
+            J_inv[...] = state.J_inv
         self._eval()
         return bool(self.y[self._ok] == 1.0)
+
+    def advance(self, state: EstimatorState) -> None:
+        """Make the last call's output state the state (``state``'s arrays become :attr:`state_views`)."""
+        self._u_state[:] = self._y_state
+        x, P, pose, J_inv = self.state_views
+        state.x, state.pose, state.J_inv = x, pose, J_inv
+        if self.mode == "full":
+            state.P = P
 
 
 def build_compiled_step(context: StepContext) -> CompiledStep | None:
@@ -144,12 +163,12 @@ def compiled_step(kernel: CompiledStep, context: StepContext, state: EstimatorSt
     kernel.acc_raw[:] = sample.accels
     if not kernel(state):
         return None
-    x_prior, x, P_prior, P, L, rates, length_cov, nis, cov, pose, J_inv, kappa = kernel.outputs
+    x_prior, _, P_prior, _, L, rates, length_cov, nis, cov, _, _, kappa = kernel.outputs
     state.model = model
-    state.x_prior, state.x = x_prior.copy(), x.copy()
+    state.x_prior = x_prior.copy()
     if model.K is None:
-        state.P_prior, state.P = P_prior.copy(), P.copy()
-    state.pose, state.J_inv = pose.copy(), J_inv.copy()
+        state.P_prior = P_prior.copy()
+    kernel.advance(state)
     state.innovations, state.innovation_variances = (a.copy() for a in kernel.innovations)
     state.rejections[:] = 0
     state.restarted[:] = False

@@ -11,7 +11,7 @@ estimator. Both kernels (:mod:`~hexapod.pipeline.kernels.numpy_step`,
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
@@ -97,6 +97,8 @@ class StepContext:
         NIS threshold of one channel.
     dt
         Nominal sample period [s] (steps are discretised with their own length).
+    same_accelerometers
+        True when the six accelerometer specs are equal (one vectorised conversion).
     """
 
     settings: EstimatorSettings
@@ -114,6 +116,8 @@ class StepContext:
     P_restart: np.ndarray
     gate: float
     dt: float
+    same_accelerometers: bool = True
+    _models: dict = field(default_factory=dict, repr=False)
 
     @classmethod
     def build(cls, hexapod: Hexapod, settings: EstimatorSettings, solver: ForwardSolver,
@@ -133,7 +137,9 @@ class StepContext:
                    home_pose=g.home_pose.copy(), length_min=np.full(6, g.length_min),
                    length_max=np.full(6, g.length_max), accel_range=accel_range, P0=P0,
                    P_restart=P_restart,
-                   gate=settings.gate, dt=float(dt))
+                   gate=settings.gate, dt=float(dt),
+                   same_accelerometers=all(s == settings.accelerometers[0]
+                                           for s in settings.accelerometers))
 
     @property
     def n(self) -> int:
@@ -141,8 +147,19 @@ class StepContext:
         return self.P0.shape[-1]
 
     def model(self, dt: float) -> BankModel:
-        """The six strut models discretised for a step of ``dt`` [s] (cached)."""
-        return bank_model(self.settings.filters, dt, self.settings.filter_mode)
+        """The six strut models discretised for a step of ``dt`` [s] (cached).
+
+        A per-context cache keyed by the step in ns comes first: hashing six
+        model specs for the shared cache costs more than the rest of a step.
+        """
+        key = int(dt * 1e9 + 0.5)
+        model = self._models.get(key)
+        if model is None:
+            if len(self._models) > 4096:
+                self._models.clear()
+            model = self._models[key] = bank_model(self.settings.filters, dt,
+                                                   self.settings.filter_mode)
+        return model
 
 
 @dataclass(frozen=True, eq=False)
