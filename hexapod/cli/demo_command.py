@@ -115,8 +115,11 @@ def run(args: argparse.Namespace) -> int:
     rec = twin.recording
     rec_path = write_recording(out / "recording.csv", rec, command=command)
     print(f"wrote {rec_path}: {len(rec)} samples, {rec.t[-1] - rec.t[0]:.2f} s")
-    print("estimating (causal and smoothed, with and without coupling) ...")
+    print("identifying each strut's model on the recording, then estimating (causal and "
+          "smoothed, with and without coupling) ...")
     evaluation = evaluate(hexapod, rec, smooth=True, ablation=True)
+    if evaluation.identification is not None:
+        print(evaluation.identification.table())
     if rec.reference is None:
         raise DataError("demo: the simulated recording has no reference")
     table = format_table(evaluation.table)
