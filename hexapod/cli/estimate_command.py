@@ -105,9 +105,10 @@ def _many(args: argparse.Namespace) -> int:
 
 
 def _is_many(path: Path) -> bool:
+    """A folder (not one named like a recording file) or a glob pattern: many recordings."""
     import glob
 
-    return path.is_dir() or glob.has_magic(str(path))
+    return (path.is_dir() and path.suffix.lower() not in (".csv", ".npz")) or glob.has_magic(str(path))
 
 
 def run(args: argparse.Namespace) -> int:
