@@ -33,7 +33,7 @@ from benchmarks._results import write_results
 from estimation.compensation import fit_backlash_from_accelerometer
 from estimation.sensors.encoder import EncoderSpec
 from hexapod import Hexapod
-from hexapod.compensation import compensate_recording, learn_backlash, learn_compensation
+from hexapod.compensation import compensate_recording, learn_backlash, learn_compensation, remaining_nut_std
 from hexapod.pipeline import EstimatorSettings, PoseEstimator, encoder_only_poses
 from hexapod.pipeline.accuracy import accuracy
 from hexapod.twin.hexapod_twin import HexapodTwinSpec, simulate_hexapod
@@ -72,10 +72,13 @@ def evaluate_run(hexapod: Hexapod, run, comps, backlash_only, solver, estimators
     compensated = compensate_recording(rec, comps)
     blo = compensate_recording(rec, backlash_only)
     out = {}
+    nees: dict[str, float] = {}
 
-    def row(name, poses):
-        acc = accuracy(poses, run.tcp_poses, skip=skip)
+    def row(name, poses, covariances=None):
+        acc = accuracy(poses, run.tcp_poses, covariances, skip=skip)
         out[name] = (acc.position_rms_um, acc.orientation_rms_urad)
+        if covariances is not None:
+            nees[name] = acc.nees_mean
 
     row(ROWS[0], encoder_only_poses(hexapod, rec, solver))
     row(ROWS[1], encoder_only_poses(hexapod, compensated, solver))
@@ -86,11 +89,16 @@ def evaluate_run(hexapod: Hexapod, run, comps, backlash_only, solver, estimators
     for std in NUT_STDS_M:
         row(f"(v) fused, compensated, nut_std {std * 1e6:.1f} um",
             estimators[std].run(compensated).poses)
+    std = remaining_nut_std(comps)
+    fused = PoseEstimator(hexapod, _settings_with_nut_std(std), solver=solver).run(compensated)
+    row("(viii) fused, compensated, nut_std as the compensation leaves", fused.poses,
+        fused.covariances)
+    out["_nees"] = (nees["(viii) fused, compensated, nut_std as the compensation leaves"], std)
     return out
 
 
 def _table(results: list[dict]) -> tuple[dict, list[str]]:
-    names = list(results[0])
+    names = [n for n in results[0] if not n.startswith("_")]
     mean = {n: np.mean([r[n] for r in results], axis=0) for n in names}
     base = mean[ROWS[0]]
     lines = ["| row | position µm | orientation µrad | ratio pos | ratio rot |",
@@ -101,6 +109,10 @@ def _table(results: list[dict]) -> tuple[dict, list[str]]:
     figures = {n: {"position_rms_um": float(mean[n][0]), "orientation_rms_urad": float(mean[n][1]),
                    "ratio_position": float(mean[n][0] / base[0]),
                    "ratio_orientation": float(mean[n][1] / base[1])} for n in names}
+    nees, std = np.mean([r["_nees"] for r in results], axis=0)
+    figures["nees_viii"], figures["nut_std_viii_m"] = float(nees), float(std)
+    lines.append(f"\n(viii): nut_std {std * 1e6:.2f} µm (`hexapod.compensation.remaining_nut_std`), "
+                 f"mean TCP NEES {nees:.2f} (one run's 95 % interval [1.24, 14.45]).")
     return figures, lines
 
 

@@ -152,6 +152,16 @@ def learn_backlash(recording: Recording, *, screw_lead_m: float | Sequence[float
         for leg in range(6))
 
 
+def remaining_nut_std(compensations: Sequence[EncoderCompensation]) -> float:
+    """What a compensation leaves of the nut's offset from the motor side, as a std [m].
+
+    The largest of the six struts' fit residual RMS and play uncertainty,
+    combined: the size of the estimator's nut process
+    (``[estimator] nut_std_m``) once the encoders are compensated.
+    """
+    return float(max(np.hypot(c.residual_rms_m, c.backlash_std_m) for c in compensations))
+
+
 def compensate_recording(recording: Recording, compensations: Sequence[EncoderCompensation], *,
                          initial_direction: int | Sequence[int | None] | None = None
                          ) -> Recording:
