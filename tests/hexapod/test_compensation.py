@@ -78,3 +78,13 @@ def test_compensate_recording_needs_six(twin):
     _, _, _, evaluation = twin
     with pytest.raises(DataError, match="compensations: 5 items"):
         compensate_recording(evaluation.recording, (EncoderCompensation(),) * 5)
+
+
+def test_remaining_nut_std_is_the_largest_strut_residual_and_play_uncertainty() -> None:
+    from estimation.compensation import EncoderCompensation
+    from hexapod.compensation import remaining_nut_std
+
+    comps = [EncoderCompensation(backlash_m=8e-6, backlash_std_m=0.3e-6, backlash_identified=True,
+                                 residual_rms_m=r, method="reference") for r in
+             (0.4e-6, 0.9e-6, 0.2e-6, 0.5e-6, 0.6e-6, 0.1e-6)]
+    assert remaining_nut_std(comps) == pytest.approx(np.hypot(0.9e-6, 0.3e-6))
