@@ -97,11 +97,12 @@ def divergence_case(seed: int) -> dict:
             status = cli(["estimate", str(path), "--out", str(out)])
         seconds = time.perf_counter() - started
         results = read_results(out)
+        text = printed.getvalue().replace(f"{folder}/", "")  # where it wrote: no path of this run
     solver = ForwardSolver.from_model(hexapod.model, home=hexapod.geometry.home_pose)
     enc = accuracy(encoder_only_poses(hexapod, rec, solver), rec.reference, skip=SKIP)
     encoder = {"position_um": enc.position_rms_um, "orientation_urad": enc.orientation_rms_urad}
     scores = _scores(results.poses, results.covariances, rec.reference, encoder)
-    return {"seed": seed, "status": status, "seconds": seconds, "printed": printed.getvalue(),
+    return {"seed": seed, "status": status, "seconds": seconds, "printed": text,
             "true_hz": [s.mode_frequency_hz for s in spec.struts], **scores}
 
 
