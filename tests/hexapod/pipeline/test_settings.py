@@ -95,3 +95,12 @@ def test_bad_estimator_tables_name_the_key(tmp_path: Path, text: str, message: s
     path.write_text(text)
     with pytest.raises(ConfigError, match=message):
         load_config(path)
+
+
+def test_a_model_file_without_identified_models_is_refused_as_a_model(tmp_path: Path) -> None:
+    from hexapod.pipeline.identify import settings_with_model
+
+    path = tmp_path / "machine.toml"
+    path.write_text("[estimator]\nmode_frequency_hz = 40.0\n")  # still model_source = conservative
+    with pytest.raises(ConfigError, match=r"model: its \[estimator\] model_source is 'conservative'"):
+        settings_with_model(EstimatorSettings(), path)
