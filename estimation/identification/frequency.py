@@ -71,6 +71,15 @@ def transmissibility(freq_hz: np.ndarray, frequency_hz: float, damping: float) -
     return (w * w + c * s) / (s * s + c * s + w * w)
 
 
+def sensor_response(freq_hz: np.ndarray, bandwidth_hz: float, order: int) -> np.ndarray:
+    """The accelerometer's own Butterworth low-pass at ``freq_hz`` ``(F,)`` (1 for ``bandwidth_hz`` 0)."""
+    freq_hz = np.asarray(freq_hz, dtype=float)
+    if bandwidth_hz <= 0:
+        return np.ones(freq_hz.shape, dtype=complex)
+    b, a = signal.butter(order, 2 * np.pi * bandwidth_hz, analog=True)
+    return signal.freqs(b, a, 2 * np.pi * freq_hz)[1]
+
+
 def encoder_acceleration(encoder_m: np.ndarray, dt: float, *, cutoff_hz: float | None = None
                          ) -> np.ndarray:
     """Second derivative of the encoder [m/s²] ``(N,)``, zero-phase low-passed.

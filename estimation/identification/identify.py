@@ -27,6 +27,7 @@ from estimation.identification.frequency import (
     encoder_acceleration,
     measure_frf,
     mode_guess,
+    sensor_response,
     transmissibility,
 )
 from estimation.identification.likelihood import innovation_log_likelihood, steady_innovations
@@ -294,7 +295,9 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
                    and lo * 1.02 < spec.mode_frequency_hz < hi / 1.02)
     extra["scale_factor"] = scale_factor(acc_enc, acc - bias.value, ~rests.mask, dt,
                                          mode_frequency_hz=spec.mode_frequency_hz)
-    fitted = transmissibility(freq, spec.mode_frequency_hz, spec.mode_damping)
+    # What the accelerometer reads of the fitted mode: through its own response.
+    fitted = transmissibility(freq, spec.mode_frequency_hz, spec.mode_damping) * sensor_response(
+        freq, spec.accel_bandwidth_hz, spec.accel_bandwidth_order)
     frf = FrequencyResponse(freq, H, coh, fitted)
     if not excited:
         reason = (f"mode not excited (likelihood gain {gain / max(moving.sum(), 1):.3g} nats per "
