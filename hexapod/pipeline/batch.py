@@ -24,12 +24,7 @@ from estimation.filters.smoother import rts_smooth_arrays
 from estimation.sensors.units import STANDARD_GRAVITY
 from hexapod.io.recording import Recording
 from hexapod.io.results import PoseFlag
-from hexapod.pipeline.prepass import (
-    ACCEL_FAULTS,
-    corrected_accelerations,
-    encoder_steps,
-    sensor_faults,
-)
+from hexapod.pipeline.prepass import ACCEL_FAULTS, encoder_steps, prepass
 from hexapod.pipeline.results import EstimatedTrajectory, strut_flags
 from kinematics import ik_jacobian, rt_to_xyzquat, se3_to_xyzquat, tcp_adjoint, xyzquat_to_rt
 from kinematics.covariance import linear_tcp_covariance
@@ -122,18 +117,21 @@ def run_recording(
     recording = estimator.corrections.apply(recording)
     if identify is None:
         identify = not estimator.settings.identified
+    # One pre-pass serves identification and the fault flags (it does not
+    # depend on the strut models identification replaces).
+    before = None
+    if identify or estimator.settings.faults is not None:
+        before = prepass(estimator.hexapod, recording, estimator.settings, estimator.solver)
     if identify:
         from hexapod.pipeline.identify import identify_machine
 
         estimator.set_model(identify_machine(estimator.hexapod, recording, estimator.settings,
-                                             solver=estimator.solver, progress=progress))
+                                             solver=estimator.solver, progress=progress,
+                                             before=before))
     n = len(recording)
     estimator.set_dt(recording.dt)
-    faults = None
-    if estimator.settings.faults is not None:
-        corrected = corrected_accelerations(estimator.hexapod, recording, estimator.settings,
-                                            estimator.solver)
-        faults = sensor_faults(recording, corrected, estimator.settings)
+    faults = None if before is None else before.faults
+    if faults is not None:
         # Batch: the offline bits (each fault from the start of the evidence
         # that decided it), so no row that saw the fault goes unflagged.
         fault_bits = np.ascontiguousarray(faults.offline_bits.T)
@@ -156,7 +154,6 @@ def run_recording(
         F_index = np.zeros(n, dtype=np.int64)
     temps = recording.temperatures
     bar = _progress(n, progress)
-    state = estimator.state
     for k in range(n):
         sample = estimator.sample(recording.t[k], recording.encoders[k], recording.accels[k],
                                   None if temps is None else temps[k], corrected=True)

@@ -24,7 +24,7 @@ from estimation.errors import ConfigError, DataError
 from estimation.filters.models import StrutModelSpec
 from hexapod.io.recording import Recording
 from hexapod.model import Hexapod
-from hexapod.pipeline.prepass import ACCEL_FAULTS, corrected_accelerations, sensor_faults
+from hexapod.pipeline.prepass import Prepass, prepass
 from hexapod.pipeline.settings import EstimatorSettings
 from kinematics.forward import ForwardSolver
 
@@ -72,7 +72,7 @@ class MachineIdentification:
 
 def identify_machine(
     hexapod: Hexapod, recording: Recording, settings: EstimatorSettings | None = None, *,
-    solver: ForwardSolver | None = None, progress: bool = False,
+    solver: ForwardSolver | None = None, progress: bool = False, before: Prepass | None = None,
 ) -> MachineIdentification:
     """Identify the six struts' models on ``recording``; the settings that run them.
 
@@ -91,6 +91,9 @@ def identify_machine(
         FK solver to reuse.
     progress
         Show a progress bar over the struts.
+    before
+        The recording's pre-pass (:func:`hexapod.pipeline.prepass.prepass`), if the
+        caller has it already; computed here otherwise.
 
     Raises
     ------
@@ -103,11 +106,10 @@ def identify_machine(
     settings = EstimatorSettings() if settings is None else settings
     if solver is None:
         solver = ForwardSolver.from_model(hexapod.model, home=hexapod.geometry.home_pose)
-    corrected = corrected_accelerations(hexapod, recording, settings, solver)
-    if settings.faults is not None:
-        # A faulty accelerometer's samples tell nothing of its strut.
-        bits = sensor_faults(recording, corrected, settings).offline_bits.T
-        corrected = np.where((bits & ACCEL_FAULTS) != 0, np.nan, corrected)
+    if before is None:
+        before = prepass(hexapod, recording, settings, solver)
+    # A faulty accelerometer's samples tell nothing of its strut.
+    corrected = before.usable
     # The fit counts in samples: the nominal time base (jitter of a few per cent
     # moves the encoder-derived acceleration by as much, inside the fit's noise).
     t = recording.t[0] + np.arange(len(recording)) * recording.dt

@@ -52,12 +52,9 @@ class ModelMonitor:
         self.enabled = settings.monitor is not None and self.period < settings.monitor.window_s
 
     def reset(self, state: EstimatorState) -> None:
-        """Start watching afresh (a new stream)."""
+        """Start watching afresh: the monitor of a new stream's fresh ``state``."""
         state.monitor = monitor_init(self.settings.monitor, self.period, (6,)) \
             if self.enabled else None
-        state.r_accel_factor = np.ones(6)
-        state.mismatch = np.zeros(6, dtype=bool)
-        state.encoder_gate = np.ones(6, dtype=bool)
 
     def observe(self, state: EstimatorState, estimate: PoseEstimate) -> PoseEstimate:
         """Judge the step just taken (every :attr:`every` samples); return the estimate flagged."""

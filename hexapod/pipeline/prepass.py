@@ -13,6 +13,8 @@ strut.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy.ndimage import median_filter
 
@@ -21,7 +23,7 @@ from estimation.faults import FaultReport, SensorFault, detect_faults
 from hexapod.io.recording import Recording
 from hexapod.model import Hexapod
 from hexapod.pipeline.settings import EstimatorSettings
-from hexapod.pipeline.units import accelerations_si
+from hexapod.pipeline.units import accelerations_si, saturation_limits
 from kinematics.forward import ForwardSolver
 from kinematics.strut_motion import coupling_from_lengths
 
@@ -55,8 +57,7 @@ def coupling_from_encoders(hexapod: Hexapod, recording: Recording, solver: Forwa
 def corrected_accelerations(hexapod: Hexapod, recording: Recording, settings: EstimatorSettings,
                             solver: ForwardSolver) -> np.ndarray:
     """``(N, 6)`` readings in m/s² without their coupling, NaN where saturated."""
-    accel_range = np.array([s.range_m_s2 - 1.5 * s.lsb_m_s2 for s in settings.accelerometers])
-    acc, saturated = accelerations_si(settings, accel_range, recording.accels,
+    acc, saturated = accelerations_si(settings, saturation_limits(settings), recording.accels,
                                       recording.temperatures)
     corrected = acc - coupling_from_encoders(hexapod, recording, solver)
     return np.where(saturated, np.nan, corrected)
@@ -81,6 +82,44 @@ def sensor_faults(recording: Recording, corrected: np.ndarray, settings: Estimat
     return FaultReport(bits=np.stack([r.bits for r in reports]),
                        offline_bits=np.stack([r.offline_bits for r in reports]),
                        dt=reports[0].dt)
+
+
+@dataclass(frozen=True, eq=False)
+class Prepass:
+    """What a recording tells before any filtering, computed once per recording.
+
+    Attributes
+    ----------
+    corrected
+        ``(N, 6)`` accelerometer readings in m/s² without their coupling, NaN
+        where saturated (:func:`corrected_accelerations`).
+    faults
+        The sensor faults (:func:`sensor_faults`), or None when the settings
+        switch fault detection off.
+    """
+
+    corrected: np.ndarray
+    faults: FaultReport | None
+
+    @property
+    def usable(self) -> np.ndarray:
+        """``corrected`` with NaN where an accelerometer fault was found (offline bits)."""
+        if self.faults is None:
+            return self.corrected
+        bits = self.faults.offline_bits.T
+        return np.where((bits & ACCEL_FAULTS) != 0, np.nan, self.corrected)
+
+
+def prepass(hexapod: Hexapod, recording: Recording, settings: EstimatorSettings,
+            solver: ForwardSolver) -> Prepass:
+    """The coupling-free accelerations of ``recording`` and, if the settings ask, its sensor faults.
+
+    They depend on the sensors and the fault detectors of ``settings``, not
+    on its strut models: identification and the estimate share one pre-pass.
+    """
+    corrected = corrected_accelerations(hexapod, recording, settings, solver)
+    faults = None if settings.faults is None else sensor_faults(recording, corrected, settings)
+    return Prepass(corrected, faults)
 
 
 def encoder_steps(encoders: np.ndarray, jump_bits: np.ndarray, threshold_m: float) -> np.ndarray:
@@ -110,5 +149,5 @@ def encoder_steps(encoders: np.ndarray, jump_bits: np.ndarray, threshold_m: floa
     return out
 
 
-__all__ = ["ACCEL_FAULTS", "corrected_accelerations", "coupling_from_encoders", "encoder_steps",
-           "sensor_faults"]
+__all__ = ["ACCEL_FAULTS", "Prepass", "corrected_accelerations", "coupling_from_encoders",
+           "encoder_steps", "prepass", "sensor_faults"]

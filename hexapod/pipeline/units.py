@@ -10,6 +10,15 @@ from estimation.sensors.units import g_to_m_s2
 from hexapod.pipeline.settings import EstimatorSettings
 
 
+def saturation_limits(settings: EstimatorSettings) -> np.ndarray:
+    """``(6,)`` reading magnitude [m/s²] at or above which each accelerometer is saturated.
+
+    Within 1.5 LSB of the range: the top ADC code, and the half-count of
+    rounding a converted reading may add.
+    """
+    return np.array([s.range_m_s2 - 1.5 * s.lsb_m_s2 for s in settings.accelerometers])
+
+
 def accelerations_si(settings: EstimatorSettings, accel_range: np.ndarray, accels: np.ndarray,
                      temperatures: np.ndarray | None = None, *, same: bool | None = None
                      ) -> tuple[np.ndarray, np.ndarray]:
@@ -44,4 +53,4 @@ def accelerations_si(settings: EstimatorSettings, accel_range: np.ndarray, accel
     return np.asarray(a, dtype=float), saturated
 
 
-__all__ = ["accelerations_si"]
+__all__ = ["accelerations_si", "saturation_limits"]

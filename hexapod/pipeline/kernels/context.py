@@ -20,6 +20,7 @@ import pinocchio as pin
 from hexapod.model import Hexapod
 from hexapod.pipeline.bank import BankModel, bank_model
 from hexapod.pipeline.settings import EstimatorSettings
+from hexapod.pipeline.units import saturation_limits
 from kinematics import tcp_adjoint
 from kinematics.forward import ForwardSolver
 from kinematics.strut_motion import anchor_skews
@@ -130,7 +131,7 @@ class StepContext:
         for name, std in RESTART_STD.items():
             i = names.index(name)
             P_restart[:, i, i] = max(P_restart[0, i, i], std**2)
-        accel_range = np.array([s.range_m_s2 - 1.5 * s.lsb_m_s2 for s in settings.accelerometers])
+        accel_range = saturation_limits(settings)
         return cls(settings=settings, solver=solver, base_anchors=g.base_anchors,
                    platform_anchors=g.platform_anchors, b_skews=anchor_skews(g.platform_anchors),
                    T_platform_tcp=g.T_platform_tcp, Ad_tcp_platform=tcp_adjoint(g.T_platform_tcp),
