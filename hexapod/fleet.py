@@ -93,12 +93,12 @@ def estimate_file(path: Path, out_path: Path, *, config: str | None = None,
     with :func:`functools.partial` (the job stays picklable). Returns
     ``{"samples", "flagged"}``.
     """
-    from hexapod.cli.estimate_command import write_trajectory
     from hexapod.config import load_config
     from hexapod.io import read_recording
-    from hexapod.io.metadata import json_safe
     from hexapod.model import Hexapod
     from hexapod.pipeline import PoseEstimator
+    from hexapod.pipeline.identify import model_metadata
+    from hexapod.pipeline.results import write_trajectory
 
     model_file = load_config(config)
     recording = read_recording(path)
@@ -106,12 +106,9 @@ def estimate_file(path: Path, out_path: Path, *, config: str | None = None,
                                      else Hexapod.from_geometry(model_file.geometry))
     estimator = PoseEstimator(hexapod, model_file, solver=solver)
     trajectory = estimator.run(recording, smooth=smooth)
-    extra = {"model_source": estimator.settings.model_source}
-    if estimator.identification is not None:
-        extra.update(estimator.identification.model_tables())
     kind = "smoothed" if smooth else "causal"
     write_trajectory(out_path, trajectory, f"hexapod fleet {Path(path).name}: fused, {kind}",
-                     extra=json_safe(extra))
+                     extra=model_metadata(estimator.settings, estimator.identification))
     return {"samples": len(trajectory), "flagged": int(np.count_nonzero(trajectory.flags))}
 
 

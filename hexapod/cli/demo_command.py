@@ -105,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
     from hexapod.model import Hexapod
     from hexapod.pipeline.accuracy import format_table
     from hexapod.pipeline.evaluation import evaluate
+    from hexapod.pipeline.settings import EstimatorSettings
     from hexapod.twin.hexapod_twin import simulate_hexapod
 
     out.mkdir(parents=True, exist_ok=True)
@@ -126,10 +127,15 @@ def run(args: argparse.Namespace) -> int:
     print(table)
     with atomic_write(out / "accuracy.txt") as handle:
         handle.write(table + "\n")
-    from hexapod.cli.estimate_command import write_trajectory
+    from hexapod.pipeline.identify import model_metadata
+    from hexapod.pipeline.results import write_trajectory
 
-    poses = write_trajectory(out / "poses.csv", evaluation.trajectories["fused, causal"], command)
-    write_trajectory(out / "poses_smoothed.csv", evaluation.trajectories["fused, smoothed"], command)
+    ident = evaluation.identification
+    extra = model_metadata(ident.settings if ident is not None else EstimatorSettings(), ident)
+    poses = write_trajectory(out / "poses.csv", evaluation.trajectories["fused, causal"], command,
+                             extra=extra)
+    write_trajectory(out / "poses_smoothed.csv", evaluation.trajectories["fused, smoothed"], command,
+                     extra=extra)
     png = plot_errors(out / "errors.png", rec.t, rec.reference, evaluation)
     print(f"wrote {poses}, {out / 'poses_smoothed.csv'}, {png}, {out / 'accuracy.txt'}")
     if not args.no_viewer:

@@ -4,12 +4,8 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from hexapod.cli import _files
-
-if TYPE_CHECKING:
-    from hexapod.pipeline.results import EstimatedTrajectory
 
 #: Recordings longer than this many samples get a progress bar.
 PROGRESS_MIN_SAMPLES = 20_000
@@ -58,19 +54,6 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--processes", type=int, default=None,
                         help="many recordings, no scheduler: local worker processes (1: serial)")
     parser.set_defaults(func=run)
-
-
-def write_trajectory(path: Path, trajectory: EstimatedTrajectory, command: str | None,
-                     extra: dict[str, object] | None = None) -> Path:
-    """Write an :class:`EstimatedTrajectory` in the result format (full covariance), atomically.
-
-    ``extra`` goes into the metadata (the identified model, where it came from).
-    """
-    from hexapod.io import write_results
-
-    return write_results(path, trajectory.t, trajectory.poses, None, trajectory.lengths,
-                         trajectory.flags, covariances=trajectory.covariances, command=command,
-                         extra=extra)
 
 
 def _many(args: argparse.Namespace) -> int:
@@ -122,7 +105,8 @@ def run(args: argparse.Namespace) -> int:
     from hexapod.model import Hexapod
     from hexapod.pipeline.accuracy import format_table
     from hexapod.pipeline.evaluation import evaluate
-    from hexapod.pipeline.identify import identify_machine, settings_with_model
+    from hexapod.pipeline.identify import identify_machine, model_metadata, settings_with_model
+    from hexapod.pipeline.results import write_trajectory
     from hexapod.pipeline.settings import EstimatorSettings
 
     recording = read_recording(args.recording)
@@ -146,16 +130,12 @@ def run(args: argparse.Namespace) -> int:
     for line in recording.notes:
         _files.note(line)
     progress = len(recording) > PROGRESS_MIN_SAMPLES
-    extra: dict[str, object] = {"model_source": settings.model_source}
+    identification = None
     if not settings.identified and not args.no_identify:
         identification = identify_machine(hexapod, recording, settings, progress=progress)
         print(f"identified on {args.recording.name} ({identification.seconds:.1f} s):")
         print(identification.table())
         settings = identification.settings
-        extra = {"model_source": settings.model_source, **identification.model_tables()}
-    from hexapod.io.metadata import json_safe
-
-    extra = json_safe(extra)
     has_reference = recording.reference is not None
     evaluation = evaluate(hexapod, recording, settings, smooth=args.smooth,
                           ablation=has_reference and args.ablation, progress=progress,
@@ -164,7 +144,8 @@ def run(args: argparse.Namespace) -> int:
     if args.no_coupling:
         key += ", no coupling"
     trajectory = evaluation.trajectories[key]
-    path = write_trajectory(args.out, trajectory, _files.command_line(args), extra=extra)
+    path = write_trajectory(args.out, trajectory, _files.command_line(args),
+                            extra=model_metadata(settings, identification))
     flagged = int((trajectory.flags != 0).sum())
     print(f"wrote {path}: {len(trajectory)} poses ({key}); {flagged} sample(s) flagged")
     if flagged:

@@ -150,6 +150,21 @@ def _with_known(identified: StrutModelSpec, given: StrutModelSpec) -> StrutModel
     return replace(identified, **{name: getattr(given, name) for name in KNOWN_FIELDS})
 
 
+def model_metadata(settings: EstimatorSettings,
+                   identification: MachineIdentification | None = None) -> dict[str, Any]:
+    """The result file's metadata about the struts' models (JSON-safe).
+
+    Where they came from (``model_source``) and, when identified on the
+    recording, the ``[estimator]`` and ``[identification]`` tables found.
+    """
+    from hexapod.io.metadata import json_safe
+
+    extra: dict[str, Any] = {"model_source": settings.model_source}
+    if identification is not None:
+        extra.update(identification.model_tables())
+    return json_safe(extra)
+
+
 def _identify_one(t: np.ndarray, encoder: np.ndarray, accel: np.ndarray, prior: StrutModelSpec,
                   dt: float) -> StrutIdentification:
     """One strut's identification, on the samples its accelerometer may be trusted with.
@@ -203,4 +218,4 @@ def settings_with_model(
     return settings.with_filters(given.filters, given.model_source)
 
 
-__all__ = ["MachineIdentification", "identify_machine", "settings_with_model"]
+__all__ = ["MachineIdentification", "identify_machine", "model_metadata", "settings_with_model"]

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import os
+from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -143,4 +147,19 @@ class EstimatedTrajectory:
         return counts
 
 
-__all__ = ["STRUT_BITS", "EstimatedTrajectory", "PoseEstimate", "PoseFlag", "strut_flags"]
+def write_trajectory(path: str | os.PathLike[str], trajectory: EstimatedTrajectory,
+                     command: str | None, extra: Mapping[str, Any] | None = None) -> Path:
+    """Write ``trajectory`` in the result format (full covariance), atomically; return the path.
+
+    ``extra`` goes into the metadata: where the struts' models came from and
+    what identification found (:func:`hexapod.pipeline.identify.model_metadata`).
+    """
+    from hexapod.io import write_results
+
+    return write_results(path, trajectory.t, trajectory.poses, None, trajectory.lengths,
+                         trajectory.flags, covariances=trajectory.covariances, command=command,
+                         extra=extra)
+
+
+__all__ = ["STRUT_BITS", "EstimatedTrajectory", "PoseEstimate", "PoseFlag", "strut_flags",
+           "write_trajectory"]
