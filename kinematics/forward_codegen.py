@@ -127,7 +127,7 @@ def _inverse_frobenius_sq(C: list[list], inv_diag: list) -> ca.SX:
     return total
 
 
-def _retract(x: ca.SX, delta: ca.SX) -> ca.SX:
+def retract(x: ca.SX, delta: ca.SX) -> ca.SX:
     """First-order retraction ``T · exp6(δ) + O(|δ|²)``: enough for quadratic Newton convergence.
 
     Translation ``p + R v``, rotation ``q ⊗ normalise([ω/2, 1])``; cheaper than ``exp6``.
@@ -136,6 +136,41 @@ def _retract(x: ca.SX, delta: ca.SX) -> ca.SX:
     dq = ca.vertcat(delta[3:6] / 2, 1)
     q = cse3.quat_multiply(x[3:7], dq)
     return ca.vertcat(p, q / ca.sqrt(ca.dot(q, q)))
+
+
+def newton_iterations(x0: ca.SX, L: ca.SX, anchors: ModelAnchors, n_steps: int
+                      ) -> tuple[ca.SX, list[ca.SX], ca.SX]:
+    """``n_steps`` unrolled Newton steps from ``x0`` (7,) towards lengths ``L`` (6,), symbolic.
+
+    Returns the last iterate (XYZQUAT, model units), the max |length residual|
+    after each of the ``n_steps + 1`` iterates, and the dimensionless IK
+    Jacobian at the last iterate (rotation columns in ℓ/rad: multiply them by
+    ``anchors.length_scale`` for the Jacobian in model units).
+    """
+    ell = anchors.length_scale
+    base, platform = anchors.base_anchors / ell, anchors.platform_anchors / ell
+    Ls = L / ell
+    x = ca.vertcat(x0[0:3] / ell, x0[3:7])  # dimensionless from here on
+    res_hist = []
+    for _ in range(n_steps):
+        r, J = _residual_and_jacobian(x, Ls, base, platform)
+        res_hist.append(ell * ca.mmax(ca.fabs(r)))
+        _, C, inv_diag = _normal_equations(J)
+        delta = -_chol_solve(C, inv_diag, J.T @ r)
+        nv = ca.norm_2(delta[0:3])
+        nw = ca.norm_2(delta[3:6])
+        scale = ca.fmin(1.0, ca.fmin(MAX_STEP[0] / ca.fmax(nv, 1e-300),
+                                     MAX_STEP[1] / ca.fmax(nw, 1e-300)))
+        x = retract(x, scale * delta)
+    r, J = _residual_and_jacobian(x, Ls, base, platform)
+    res_hist.append(ell * ca.mmax(ca.fabs(r)))
+    return ca.vertcat(ell * x[0:3], x[3:7]), res_hist, J
+
+
+def pose_jump(x0: ca.SX, x: ca.SX) -> ca.SX:
+    """Translation distance [model units] and rotation angle [rad] between two XYZQUAT poses."""
+    cos_half = ca.fmin(1.0, ca.fabs(ca.dot(x0[3:7], x[3:7])))
+    return ca.vertcat(ca.norm_2(x[0:3] - x0[0:3]), 2 * ca.acos(cos_half))
 
 
 def build_newton_function(
@@ -153,29 +188,10 @@ def build_newton_function(
         name = f"hexfk_newton_{n_steps}_{digest}"
     x0 = ca.SX.sym("x0", 7)
     L = ca.SX.sym("L", 6)
-    ell = anchors.length_scale
-    base, platform = anchors.base_anchors / ell, anchors.platform_anchors / ell
-    Ls = L / ell
-    x = ca.vertcat(x0[0:3] / ell, x0[3:7])  # dimensionless from here on
-    res_hist = []
-    for _ in range(n_steps):
-        r, J = _residual_and_jacobian(x, Ls, base, platform)
-        res_hist.append(ell * ca.mmax(ca.fabs(r)))
-        _, C, inv_diag = _normal_equations(J)
-        delta = -_chol_solve(C, inv_diag, J.T @ r)
-        nv = ca.norm_2(delta[0:3])
-        nw = ca.norm_2(delta[3:6])
-        scale = ca.fmin(1.0, ca.fmin(MAX_STEP[0] / ca.fmax(nv, 1e-300),
-                                     MAX_STEP[1] / ca.fmax(nw, 1e-300)))
-        x = _retract(x, scale * delta)
-    r, J = _residual_and_jacobian(x, Ls, base, platform)
-    res_hist.append(ell * ca.mmax(ca.fabs(r)))
+    x, res_hist, J = newton_iterations(x0, L, anchors, n_steps)
     H, C, inv_diag = _normal_equations(J)
     kappa = ca.sqrt(ca.trace(H) * _inverse_frobenius_sq(C, inv_diag))
-    x = ca.vertcat(ell * x[0:3], x[3:7])
-    # jump: translation distance [m] and rotation angle [rad] between guess and solution
-    cos_half = ca.fmin(1.0, ca.fabs(ca.dot(x0[3:7], x[3:7])))
-    jump = ca.vertcat(ca.norm_2(x[0:3] - x0[0:3]), 2 * ca.acos(cos_half))
+    jump = pose_jump(x0, x)
     return ca.Function(
         name, [x0, L], [x, ca.vertcat(*res_hist), kappa, jump],
         ["x0", "L"], ["x", "res", "kappa", "jump"],
@@ -188,32 +204,52 @@ def cache_dir() -> Path:
     return Path(root) / "hexapod-pose" / "casadi"
 
 
-def compile_function(f: ca.Function) -> ca.Function | None:
-    """Compile ``f`` to a cached shared library and load it; None when that is impossible."""
+def compile_library(name: str, source: str) -> Path | None:
+    """Compile C ``source`` to a cached shared library ``name_<hash>.so``; None without a compiler.
+
+    The cache key hashes the source with the CasADi version, the machine and
+    the compiler flags; a library is written under a temporary name and
+    renamed, so concurrent processes never load a partial file.
+
+    Raises
+    ------
+    OSError, subprocess.SubprocessError
+        The compiler failed.
+    """
     cc = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
     if cc is None:
         return None
+    key = hashlib.sha256(
+        "\n".join([source, ca.__version__, platform.machine(), cc, *CFLAGS]).encode()
+    ).hexdigest()[:20]
+    folder = cache_dir()
+    folder.mkdir(parents=True, exist_ok=True)
+    lib = folder / f"{name}_{key}.so"
+    if not lib.exists():
+        with tempfile.TemporaryDirectory(dir=folder) as tmp:
+            src = Path(tmp) / f"{name}.c"
+            src.write_text(source)
+            out = Path(tmp) / lib.name
+            subprocess.run(
+                [cc, *CFLAGS, str(src), "-o", str(out), "-lm"],
+                check=True, capture_output=True, timeout=300,
+            )
+            os.replace(out, lib)
+    return lib
+
+
+def generated_source(f: ca.Function) -> str:
+    """The C source CasADi generates for ``f`` (no header)."""
+    gen = ca.CodeGenerator(f"{f.name()}.c", {"with_header": False})
+    gen.add(f)
+    return gen.dump()
+
+
+def compile_function(f: ca.Function) -> ca.Function | None:
+    """Compile ``f`` to a cached shared library and load it; None when that is impossible."""
     try:
-        gen = ca.CodeGenerator(f"{f.name()}.c", {"with_header": False})
-        gen.add(f)
-        source = gen.dump()
-        key = hashlib.sha256(
-            "\n".join([source, ca.__version__, platform.machine(), cc, *CFLAGS]).encode()
-        ).hexdigest()[:20]
-        folder = cache_dir()
-        folder.mkdir(parents=True, exist_ok=True)
-        lib = folder / f"{f.name()}_{key}.so"
-        if not lib.exists():
-            with tempfile.TemporaryDirectory(dir=folder) as tmp:
-                src = Path(tmp) / f"{f.name()}.c"
-                src.write_text(source)
-                out = Path(tmp) / lib.name
-                subprocess.run(
-                    [cc, *CFLAGS, str(src), "-o", str(out), "-lm"],
-                    check=True, capture_output=True, timeout=300,
-                )
-                os.replace(out, lib)  # atomic: concurrent processes never load a partial file
-        return ca.external(f.name(), str(lib))
+        lib = compile_library(f.name(), generated_source(f))
+        return None if lib is None else ca.external(f.name(), str(lib))
     except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
         warnings.warn(f"CasADi code generation failed, using the interpreter: {exc}",
                       RuntimeWarning, stacklevel=2)

@@ -44,11 +44,12 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.signal import lfilter
 
 from estimation.consistency.bounds import chi2_upper
 from estimation.errors import ConfigError, DataError
 
-__all__ = ["MonitorSpec", "MonitorState", "monitor_init", "monitor_step"]
+__all__ = ["MonitorSpec", "MonitorState", "monitor_init", "monitor_run", "monitor_step"]
 
 
 @dataclass(frozen=True)
@@ -233,3 +234,55 @@ def monitor_step(spec: MonitorSpec, state: MonitorState, nis_channels: ArrayLike
     new = MonitorState(alpha=a, bounds=state.bounds, mean_u2=mean_u2, mean_lag=mean_lag,
                        history=history, log_factor=log_f, encoder_gated_run=run)
     return new, mismatch, np.exp(log_f), no_gate
+
+
+def monitor_run(spec: MonitorSpec, state: MonitorState, nis_channels: np.ndarray,
+                innovations: np.ndarray, S_diag: np.ndarray) -> tuple[MonitorState, int]:
+    """:func:`monitor_step` over ``J`` samples at once, up to the first inconsistent one.
+
+    For a consistent stretch, as a batch scan sees it: every channel measured,
+    no encoder gate wanted, and no strut in mismatch before (``log_factor`` 0).
+    The windowed averages are first-order recursions, run by ``lfilter``
+    (the same operations, in the same order, as the step's: the same bits); the state then
+    stays free of mismatch until the first sample where a channel exceeds its
+    bound.
+
+    Parameters
+    ----------
+    nis_channels, innovations, S_diag
+        ``(J, ..., 2)``, as :func:`monitor_step` takes them one sample at a time.
+
+    Returns
+    -------
+    state, first
+        The state after the samples before ``first`` — the first sample
+        :func:`monitor_step` would find inconsistent (not taken), or ``J`` when none is.
+    """
+    if np.any(state.log_factor != 0.0):
+        raise DataError("state.log_factor: not 0; monitor_run takes consistent stretches only")
+    nis_v, y, S = (np.asarray(v, dtype=float) for v in (nis_channels, innovations, S_diag))
+    J, L, a = nis_v.shape[0], state.history.shape[-1], state.alpha
+    if J == 0:
+        return state, 0
+    u = y / np.sqrt(S)
+    ab = ([a], [1.0, -(1.0 - a)])
+    clipped = np.minimum(nis_v, state.bounds[0])
+    mean_u2 = lfilter(*ab, clipped, axis=0, zi=((1 - a) * state.mean_u2)[None])[0]
+    # seq[L + j] = u_j, seq[L - 1 - l] = the state's history[l] (newest first)
+    seq = np.concatenate([np.moveaxis(state.history[..., ::-1], -1, 0), u], axis=0)
+    # (a·u)·h, grouped as monitor_step groups it
+    lagged = np.stack([(a * u) * seq[L - 1 - lag:L - 1 - lag + J] for lag in range(L)], axis=-1)
+    mean_lag = lfilter([1.0], ab[1], lagged, axis=0, zi=((1 - a) * state.mean_lag)[None])[0]
+    rho = _autocorrelation(mean_lag, mean_u2)
+    bad = mean_u2 > _bound(state.bounds, rho)
+    if spec.whiteness_limit is not None:
+        bad |= np.mean(np.abs(rho), axis=-1) > spec.whiteness_limit
+    flat = bad.reshape(J, -1).any(axis=1)
+    first = int(np.argmax(flat)) if flat.any() else J
+    if first == 0:
+        return state, 0
+    j = first - 1
+    history = np.moveaxis(seq[L + j - np.arange(L)], 0, -1)
+    return MonitorState(alpha=a, bounds=state.bounds, mean_u2=mean_u2[j], mean_lag=mean_lag[j],
+                        history=history, log_factor=state.log_factor,
+                        encoder_gated_run=np.zeros_like(state.encoder_gated_run)), first

@@ -20,6 +20,9 @@ decision is causal and :class:`~estimation.faults.FaultMonitor` repeats it):
 * ``ENCODER_JUMP``: ``|Δ²x|`` above what the accelerometer's range allows
   in one step squared plus ``jump_counts`` counts.
 
+The window tests decide at every ``n_decide``-th sample (``decide_every_s``),
+the per-sample tests at every sample.
+
 A window that cannot judge (start of the record, a dropout inside, no
 motion for the gain tests, motion for the noise test) keeps the previous
 decision of that test: a fault stays flagged until a window shows the
@@ -161,8 +164,9 @@ def _extend_back(bits: np.ndarray, thr: FaultThresholds) -> np.ndarray:
         on = (bits & int(kind)) != 0
         if kind == SensorFault.ENCODER_JUMP:
             continue
-        n = {SensorFault.ACCEL_STUCK: thr.n_stuck,
-             SensorFault.ACCEL_DROPOUT: thr.n_dropout}.get(kind, thr.n_window)
+        # (a window test decides every n_decide samples: its evidence may be that much older)
+        n = {SensorFault.ACCEL_STUCK: thr.n_stuck + thr.n_decide - 1,
+             SensorFault.ACCEL_DROPOUT: thr.n_dropout}.get(kind, thr.n_window + thr.n_decide - 1)
         onset = on & ~np.concatenate([np.zeros_like(on[..., :1]), on[..., :-1]], axis=-1)
         reach = np.zeros_like(on)
         for lag in range(1, min(n, N)):
@@ -231,9 +235,14 @@ def detect_faults(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
                (pad(acc_h), pad(drop, True), pad(a_lp), pad(e_lp))]
     held = np.empty((*acc.shape[:-1], N, 4), dtype=bool)
     previous = np.zeros((*acc.shape[:-1], 4), dtype=np.int8)
+    hop = thr.n_decide
     for start in range(0, N, _CHUNK):
         stop = min(N, start + _CHUNK)
-        dec = decide(thr, *(w[..., start:stop, :] for w in windows))
+        # The window tests decide at the samples k % n_decide == 0 only (as the stream does).
+        first = -start % hop
+        dec = np.full((*acc.shape[:-1], stop - start, 4), -1, dtype=np.int8)
+        dec[..., first::hop, :] = decide(thr, *(w[..., start + first:stop:hop, :]
+                                                for w in windows))
         held[..., start:stop, :] = latch(dec, previous)
         previous = held[..., stop - 1, :].astype(np.int8)
     bits = bits_of(drop, jump, held)

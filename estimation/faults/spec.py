@@ -85,6 +85,10 @@ class FaultSpec:
         not even measure) plus ``jump_counts`` counts of quantisation.
     jump_counts
         Quantisation allowance of the jump test [counts].
+    decide_every_s
+        The window tests decide every this long [s] (the dropout and jump
+        tests every sample): a window of ``window_s`` moves little in 10 ms,
+        and judging every sample made the detectors the cost of a batch run.
     """
 
     stuck_window_s: float = 0.05
@@ -98,6 +102,7 @@ class FaultSpec:
     dropout_run_s: float = 0.005
     jump_acceleration_factor: float = 1.0
     jump_counts: float = 4.0
+    decide_every_s: float = 0.01
 
     def __post_init__(self) -> None:
         for name in self.__dataclass_fields__:
@@ -116,6 +121,7 @@ class FaultThresholds:
     dt: float
     n_stuck: int
     n_window: int
+    n_decide: int
     stuck_std_m_s2: float
     lsb_m_s2: float
     rail_m_s2: float
@@ -161,6 +167,7 @@ def fault_thresholds(spec: FaultSpec, accelerometer: AccelerometerSpec, dt: floa
     n_window = max(16, round(spec.window_s * fs))
     return FaultThresholds(
         dt=dt, n_stuck=max(3, round(spec.stuck_window_s * fs)), n_window=n_window,
+        n_decide=max(1, round(spec.decide_every_s * fs)),
         stuck_std_m_s2=spec.stuck_noise_fraction * floor, lsb_m_s2=lsb,
         rail_m_s2=accelerometer.range_m_s2 - lsb, n_dropout=max(1, round(spec.dropout_run_s * fs)),
         noise_psd=_datasheet_psd(accelerometer, fs, n_window, spec.band_hz),

@@ -142,8 +142,10 @@ class FaultMonitor:
         new = (acc_h, drop, a_lp[..., 0], e_lp[..., 0])
         windows = tuple(np.concatenate([w[..., 1:], x[..., None]], axis=-1)
                         for w, x in zip(s.windows, new, strict=True))
-        dec = decide(thr, *windows)
-        held = latch(dec[..., None, :], s.held)[..., 0, :]
+        if s.k % thr.n_decide == 0:
+            held = latch(decide(thr, *windows)[..., None, :], s.held)[..., 0, :]
+        else:
+            held = s.held.astype(bool)
         self._state = replace(s, k=s.k + 1, t_last=float(t), windows=windows, dead_run=dead_run,
                               enc_prev=np.stack([s.enc_prev[..., 1], enc_h], -1), acc_prev=acc_h,
                               zi_accel=zi_a, zi_encoder=zi_e, held=held.astype(np.int8))

@@ -122,6 +122,23 @@ def bank_model(filters: tuple[StrutModelSpec, ...], dt: float, mode: str = "full
                      steady_variances=variances, **stack)
 
 
+def held_covariance_model(model: BankModel, P_prior: np.ndarray, P: np.ndarray) -> BankModel:
+    """``model`` (full mode) run with the covariance held: its gains at ``P_prior``, ``P``.
+
+    A full filter whose covariance has converged for one step length runs
+    the steady-mode update with the gain ``K = P⁻Hᵀ S⁻¹`` of that covariance
+    (``P⁻``, ``P`` ``(6, n, n)``, the prediction and posterior it holds).
+    """
+    Ht = np.swapaxes(model.H, -1, -2)
+    S = model.H @ P_prior @ Ht + model.R
+    S_inv = np.linalg.inv(S)
+    c = model.C[:, 0]
+    return BankModel(dt=model.dt, state_names=model.state_names, F=model.F, Q=model.Q,
+                     H=model.H, R=model.R, C=model.C, K=P_prior @ Ht @ S_inv, S=S,
+                     S_inv=S_inv, S_diag=np.diagonal(S, axis1=-2, axis2=-1).copy(),
+                     P_steady=P.copy(), steady_variances=np.einsum("ij,ijk,ik->i", c, P, c))
+
+
 def bank_predict(model: BankModel, x: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Advance the six filters by ``model.dt``: ``(x⁻, P⁻)``, ``(6, n)`` and ``(6, n, n)``."""
     x = np.matmul(model.F, x[:, :, None])[:, :, 0]

@@ -24,9 +24,10 @@ from estimation.filters.smoother import rts_smooth_arrays
 from estimation.sensors.units import STANDARD_GRAVITY
 from hexapod.io.recording import Recording
 from hexapod.io.results import PoseFlag
+from hexapod.pipeline.causal import CausalArrays, causal_pass, recording_samples
 from hexapod.pipeline.prepass import ACCEL_FAULTS, encoder_steps, prepass
-from hexapod.pipeline.results import EstimatedTrajectory, strut_flags
-from kinematics import ik_jacobian, rt_to_xyzquat, se3_to_xyzquat, tcp_adjoint, xyzquat_to_rt
+from hexapod.pipeline.results import EstimatedTrajectory
+from kinematics import ik_jacobian, rt_to_xyzquat, tcp_adjoint, xyzquat_to_rt
 from kinematics.covariance import linear_tcp_covariance
 
 if TYPE_CHECKING:
@@ -131,70 +132,51 @@ def run_recording(
     n = len(recording)
     estimator.set_dt(recording.dt)
     faults = None if before is None else before.faults
+    sensor_faulty = accel_faulty = None
     if faults is not None:
         # Batch: the offline bits (each fault from the start of the evidence
         # that decided it), so no row that saw the fault goes unflagged.
         fault_bits = np.ascontiguousarray(faults.offline_bits.T)
         jumps = (fault_bits & int(SensorFault.ENCODER_JUMP)) != 0
         # A slip of the encoder's count stays in every later reading: flagged to the end.
-        faulty = (fault_bits != 0) | encoder_steps(recording.encoders, jumps,
-                                                   ENCODER_STEP_THRESHOLD_M)
+        sensor_faulty = (fault_bits != 0) | encoder_steps(recording.encoders, jumps,
+                                                          ENCODER_STEP_THRESHOLD_M)
         accel_faulty = (fault_bits & ACCEL_FAULTS) != 0
-    poses, platform = np.empty((n, 7)), np.empty((n, 7))
-    covariances = np.empty((n, 6, 6))
-    lengths, variances, nis = np.empty((3, n, 6))
-    flags = np.zeros(n, dtype=np.int64)
-    m = estimator.context.n
-    if smooth:
-        x_prior, x_post = np.empty((2, 6, n, m))
-        P_prior, P_post = np.empty((2, 6, n, m, m))
-        breaks = np.zeros((6, n), dtype=bool)
-        models: dict[int, int] = {}
-        table: list[np.ndarray] = []
-        F_index = np.zeros(n, dtype=np.int64)
-    temps = recording.temperatures
+    samples = recording_samples(estimator, recording, sensor_faulty, accel_faulty)
     bar = _progress(n, progress)
-    for k in range(n):
-        sample = estimator.sample(recording.t[k], recording.encoders[k], recording.accels[k],
-                                  None if temps is None else temps[k], corrected=True)
-        if faults is not None and faulty[k].any():
-            sample = sample._replace(accel_ok=sample.accel_ok & ~accel_faulty[k],
-                                     flags=sample.flags | strut_flags(faulty[k],
-                                                                      PoseFlag.SENSOR_FAULT))
-        est = estimator.step_sample(sample)
-        state = estimator.state
-        if smooth:
-            x_prior[:, k], P_prior[:, k] = state.x_prior, state.P_prior
-            x_post[:, k], P_post[:, k] = state.x, state.P
-            key = id(state.model)
-            if key not in models:
-                models[key] = len(table)
-                table.append(state.model.F)  # type: ignore[union-attr]
-            F_index[k] = models[key]
-            breaks[:, k] = (state.rejections > 0) | state.restarted | ~sample.accel_ok
-        poses[k] = se3_to_xyzquat(est.pose)
-        platform[k] = se3_to_xyzquat(est.platform_pose)
-        covariances[k] = est.covariance
-        lengths[k] = est.lengths
-        variances[k] = np.diagonal(est.length_covariance)
-        nis[k] = est.nis
-        flags[k] = est.flags
-        if k == 0:
-            check_accel_units(estimator, recording)
-        if bar is not None and k % 1000 == 999:
-            bar.update(1000)
-    if bar is not None:
-        bar.close()
-    no_pose = (flags & PoseFlag.NO_POSE) != 0
-    poses[no_pose] = np.nan
-    covariances[no_pose] = np.nan
-    causal = EstimatedTrajectory(recording.t, poses, covariances, platform, lengths, variances,
-                                 nis, flags, faults=faults)
+    try:
+        out, F_table = causal_pass(estimator, samples, history=smooth, bar=bar,
+                                   on_first=lambda: check_accel_units(estimator, recording))
+    finally:
+        if bar is not None:
+            bar.close()
+    causal = _trajectory(estimator, recording, out, faults)
     if not smooth:
         return causal, None
-    x_s, P_s = rts_smooth_arrays(x_prior, P_prior, x_post, P_post, np.stack(table),
-                                 F_index=F_index, breaks=breaks)
+    h = out.history
+    assert h is not None
+    x_s, P_s = rts_smooth_arrays(*(np.moveaxis(h[name], 0, 1) for name in
+                                   ("x_prior", "P_prior", "x", "P")), F_table,
+                                 F_index=h["F_index"], breaks=h["breaks"].T)
     return causal, _smoothed_poses(estimator, recording, causal, x_s, P_s)
+
+
+def _tcp_poses(estimator: PoseEstimator, platform: np.ndarray) -> np.ndarray:
+    """TCP XYZQUAT ``(N, 7)`` of platform XYZQUAT ``(N, 7)`` (NaN rows stay NaN)."""
+    T_pc = estimator.hexapod.geometry.T_platform_tcp
+    R, p = xyzquat_to_rt(platform)
+    return rt_to_xyzquat(R @ T_pc.rotation, p + R @ T_pc.translation)
+
+
+def _trajectory(estimator: PoseEstimator, recording: Recording, out: CausalArrays,
+                faults: object) -> EstimatedTrajectory:
+    """The causal trajectory of the pass's arrays (``NO_POSE`` rows NaN)."""
+    no_pose = (out.flags & PoseFlag.NO_POSE) != 0
+    poses = _tcp_poses(estimator, out.platform)
+    poses[no_pose] = np.nan
+    out.covariances[no_pose] = np.nan
+    return EstimatedTrajectory(recording.t, poses, out.covariances, out.platform, out.lengths,
+                               out.variances, out.nis, out.flags, faults=faults)
 
 
 def _smoothed_poses(estimator: PoseEstimator, recording: Recording, causal: EstimatedTrajectory,
@@ -213,9 +195,7 @@ def _smoothed_poses(estimator: PoseEstimator, recording: Recording, causal: Esti
         J = ik_jacobian(g.base_anchors, g.platform_anchors, platform_s[ok])
         covariances_s[ok] = tcp_covariance(J, variances_s[ok][:, :, None] * np.eye(6),
                                            g.T_platform_tcp)
-    R, p = xyzquat_to_rt(np.where(ok[:, None], platform_s, g.home_pose))
-    T_pc = g.T_platform_tcp
-    tcp_s = rt_to_xyzquat(R @ T_pc.rotation, p + R @ T_pc.translation)
+    tcp_s = _tcp_poses(estimator, np.where(ok[:, None], platform_s, g.home_pose))
     tcp_s[~ok] = np.nan
     flags_s = causal.flags | np.where(ok, 0, int(PoseFlag.NO_POSE))
     return EstimatedTrajectory(recording.t, tcp_s, covariances_s, platform_s, lengths_s,

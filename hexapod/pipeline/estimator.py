@@ -27,6 +27,7 @@ from hexapod.model import Hexapod
 from hexapod.pipeline.kernels.compiled_step import CompiledStep, build_compiled_step, compiled_step
 from hexapod.pipeline.kernels.context import Sample, StepContext
 from hexapod.pipeline.kernels.numpy_step import numpy_step
+from hexapod.pipeline.kernels.scan import CompiledScan
 from hexapod.pipeline.monitor import ModelMonitor
 from hexapod.pipeline.results import EstimatedTrajectory, PoseEstimate
 from hexapod.pipeline.settings import EstimatorSettings
@@ -156,6 +157,7 @@ class PoseEstimator:
         # The compiled step: built at the first step that could use it; False
         # when unavailable or not wanted.
         self._kernel: CompiledStep | bool | None = None if self.compiled_step else False
+        self._scans: dict[tuple[bool, str | None], CompiledScan | None] = {}
         self.monitor = ModelMonitor(self.settings, self.dt)
         if keep is None:
             self.reset()
@@ -258,10 +260,9 @@ class PoseEstimator:
         """Fuse one checked :class:`Sample` (from :meth:`sample`)."""
         out = None
         if self._kernel is not False and self.state.started:
-            if self._kernel is None:
-                self._kernel = build_compiled_step(self.context) or False
-            if self._kernel:
-                out = compiled_step(self._kernel, self.context, self.state, sample)
+            kernel = self._compiled_kernel()
+            if kernel is not None:
+                out = compiled_step(kernel, self.context, self.state, sample)
         if out is None:
             out = numpy_step(self.context, self.state, sample)
         self.state, estimate = out
@@ -269,7 +270,33 @@ class PoseEstimator:
             self.state.encoder_nut = sample.nut
         return self.monitor.observe(self.state, estimate)
 
+    def _compiled_kernel(self) -> CompiledStep | None:
+        """The compiled step (built at the first call that could use it), or None."""
+        if self._kernel is None:
+            self._kernel = build_compiled_step(self.context) or False
+        return self._kernel or None
+
     # ------------------------------------------------------------------ batch
+    def batch_scan(self, *, history: bool = False, mode: str | None = None
+                   ) -> CompiledScan | None:
+        """The compiled scan :meth:`run` uses, or None.
+
+        None without the compiled step (``compiled_step=False``, no C
+        compiler, a model it is not built for). ``history``: the scan keeps the
+        filters' priors and posteriors of every sample (for the smoother).
+        ``mode="steady"`` for a full filter: the scan of the constant-gain
+        step, which runs it where its covariance has converged.
+        """
+        key = (history, mode)
+        if key not in self._scans:
+            kernel = self._compiled_kernel() if self.compiled_step else None
+            if kernel is not None and mode is not None and mode != kernel.mode:
+                kernel = build_compiled_step(self.context, mode)
+            scan = None if kernel is None else CompiledScan(kernel, self.solver.anchors,
+                                                             history=history)
+            self._scans[key] = scan if scan is not None and scan.available else None
+        return self._scans[key]
+
     def run(self, recording: Recording, *, smooth: bool = False, progress: bool = False,
             identify: bool | None = None) -> EstimatedTrajectory:
         """Estimate every sample of ``recording`` (causal; RTS-smoothed with ``smooth``).

@@ -24,7 +24,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from estimation.consistency.monitor import monitor_init, monitor_step
+from estimation.consistency.monitor import monitor_init, monitor_run, monitor_step
 from hexapod.io.results import PoseFlag
 from hexapod.pipeline.results import PoseEstimate, strut_flags
 from hexapod.pipeline.settings import EstimatorSettings
@@ -58,20 +58,48 @@ class ModelMonitor:
 
     def observe(self, state: EstimatorState, estimate: PoseEstimate) -> PoseEstimate:
         """Judge the step just taken (every :attr:`every` samples); return the estimate flagged."""
-        if state.monitor is not None and state.k % self.every == 0 and state.model is not None:
+        self.judge(state, state.k)
+        if state.mismatch.any():
+            return replace(estimate, flags=estimate.flags | strut_flags(state.mismatch,
+                                                                        PoseFlag.MODEL_MISMATCH))
+        return estimate
+
+    def judge_run(self, state: EstimatorState, innovations: np.ndarray,
+                  variances: np.ndarray) -> int:
+        """Judge consecutive judged samples of a scan at once; stop at the first mismatch.
+
+        ``innovations``, ``variances`` ``(J, 6, 2)``: those of the ``J`` samples
+        a stream would judge, each channel used, ``state`` free of mismatch
+        (what :class:`~hexapod.pipeline.kernels.scan.CompiledScan` takes).
+        Returns the index of the first judgement that raised a mismatch
+        (``state`` judged through it, as :meth:`judge` would), or ``J``.
+        """
+        if state.monitor is None or state.model is None:
+            return len(innovations)
+        S = variances
+        if state.model.K is None:
+            S = S - (state.r_accel_factor - 1.0)[:, None] * np.stack(
+                [np.zeros(6), state.model.R[:, 1, 1]], axis=-1)
+        state.monitor, first = monitor_run(self.settings.monitor, state.monitor,
+                                           innovations * innovations / S, innovations, S)
+        if first < len(innovations):
+            state.innovations, state.innovation_variances = innovations[first], variances[first]
+            self.judge(state, 0)
+        return first
+
+    def judge(self, state: EstimatorState, k: int) -> None:
+        """Judge ``state``'s last innovations if the ``k``-th sample is one the monitor judges."""
+        if state.monitor is not None and k % self.every == 0 and state.model is not None:
             y, S = state.innovations, state.innovation_variances
             S_nominal = S.copy()
-            S_nominal[:, 1] -= (state.r_accel_factor - 1.0) * state.model.R[:, 1, 1]
+            if state.model.K is None:  # (the steady gains never inflate r_accel)
+                S_nominal[:, 1] -= (state.r_accel_factor - 1.0) * state.model.R[:, 1, 1]
             nis = np.where(state.used, y * y / S_nominal, np.nan)
             state.monitor, mismatch, factor, no_gate = monitor_step(
                 self.settings.monitor, state.monitor, nis, np.where(state.used, y, np.nan),
                 S_nominal, encoder_gate_wanted=state.rejections > 0)
             state.mismatch, state.r_accel_factor = mismatch, factor
             state.encoder_gate = ~no_gate
-        if state.mismatch.any():
-            return replace(estimate, flags=estimate.flags | strut_flags(state.mismatch,
-                                                                        PoseFlag.MODEL_MISMATCH))
-        return estimate
 
 
 __all__ = ["MONITOR_PERIOD_S", "ModelMonitor"]

@@ -25,6 +25,12 @@ def strut_flags(mask: np.ndarray, what: PoseFlag) -> int:
     return int(what) | int(np.bitwise_or.reduce(STRUT_BITS[mask]))
 
 
+def strut_flags_rows(mask: np.ndarray, what: PoseFlag) -> np.ndarray:
+    """:func:`strut_flags` of every row of ``mask`` ``(N, 6)``: ``(N,)`` int64."""
+    bits = np.bitwise_or.reduce(np.where(mask, STRUT_BITS, 0), axis=1).astype(np.int64)
+    return np.where(bits != 0, bits | int(what), 0)
+
+
 @dataclass(frozen=True, eq=False)
 class PoseEstimate:
     """The estimate at one sample.
@@ -161,5 +167,5 @@ def write_trajectory(path: str | os.PathLike[str], trajectory: EstimatedTrajecto
                          extra=extra)
 
 
-__all__ = ["STRUT_BITS", "EstimatedTrajectory", "PoseEstimate", "PoseFlag", "strut_flags",
+__all__ = ["STRUT_BITS", "EstimatedTrajectory", "PoseEstimate", "PoseFlag", "strut_flags", "strut_flags_rows",
            "write_trajectory"]

@@ -22,9 +22,18 @@ import pinocchio as pin
 from hexapod.io.results import PoseFlag
 from hexapod.pipeline.bank import BankModel
 from hexapod.pipeline.kernels.context import NEAR_SINGULAR_CONDITION, Sample, StepContext
-from hexapod.pipeline.kernels.step_function import N_CHANNELS, compiled_step_function, step_layout
+from hexapod.pipeline.kernels.step_function import (
+    N_CHANNELS,
+    StepPattern,
+    compiled_step_function,
+    step_layout,
+)
 from hexapod.pipeline.results import PoseEstimate
 from hexapod.pipeline.state import EstimatorState
+
+#: A second step length, relative to the nominal one, whose models' non-zeros
+#: make the :class:`StepPattern` with the nominal ones.
+PATTERN_PROBE_FACTOR = 1.37
 
 #: ``nis_dof`` of a step that used both channels of every strut.
 _BOTH_CHANNELS = np.full(6, N_CHANNELS, dtype=np.int64)
@@ -43,12 +52,14 @@ class CompiledStep:
     ----------
     function
         From :func:`~hexapod.pipeline.kernels.step_function.compiled_step_function`.
-    mode, n
-        Filter mode and number of filter states it was built for.
+    mode, n, pattern
+        Filter mode, number of filter states and structural zeros it was built for.
     """
 
-    def __init__(self, function: ca.Function, mode: str, n: int) -> None:
+    def __init__(self, function: ca.Function, mode: str, n: int, pattern: StepPattern) -> None:
         self.mode = mode
+        self.n = n
+        self.pattern = pattern
         self.layout = step_layout(mode, n)
         self.u = np.zeros(self.layout.n_in)
         self.y = np.zeros(self.layout.n_out)
@@ -75,6 +86,7 @@ class CompiledStep:
         self.innovations = (self.output("y").reshape(6, N_CHANNELS),
                             self.output("S_diag").reshape(6, N_CHANNELS))
         self._loaded: tuple[int, BankModel, bytes] | None = None
+        self._covered: set[BankModel] = set()
 
     def input(self, key: str) -> np.ndarray:
         """The view of ``u`` holding input field ``key``."""
@@ -86,12 +98,20 @@ class CompiledStep:
         a, b = self.layout.outputs[key]
         return self.y[a:b]
 
-    def load(self, context: StepContext, state: EstimatorState, model: BankModel) -> None:
-        """Write the parameters of ``model`` and ``state``'s start and weights, if they changed."""
+    def load(self, context: StepContext, state: EstimatorState, model: BankModel) -> bool:
+        """Write the parameters of ``model`` and ``state``'s start and weights, if they changed.
+
+        False (nothing written) when ``model`` has a non-zero where the
+        function was built with a structural zero.
+        """
         key = (state.epoch, model, state.r_accel_factor.tobytes())
         if self._loaded is not None and self._loaded[0] == key[0] and self._loaded[1] is model \
                 and self._loaded[2] == key[2]:
-            return
+            return True
+        if model not in self._covered:
+            if not self.pattern.covers(model):
+                return False
+            self._covered.add(model)
         solver = context.solver
         values: dict[str, np.ndarray] = {"F": model.F, "H": model.H, "C": model.C}
         if model.K is None:
@@ -111,30 +131,45 @@ class CompiledStep:
         for name, value in values.items():
             self.input(name)[:] = np.ravel(value)
         self._loaded = key
+        return True
 
-    def __call__(self, state: EstimatorState) -> bool:
-        """Evaluate on ``state`` and the sample in ``u``; True when the common case holds."""
+    def load_state(self, state: EstimatorState) -> None:
+        """Make ``u`` hold ``state`` (a copy only when the numpy step took the last sample)."""
         x, P, pose, J_inv = self.state_views
-        if state.x is not x:  # the numpy step took the last sample: load its state
+        if state.x is not x:
             x[...] = state.x
             if self.mode == "full":
                 P[...] = state.P
             pose[...] = state.pose
             J_inv[...] = state.J_inv
+
+    def store_state(self, state: EstimatorState, *, priors: bool) -> None:
+        """Make ``state``'s arrays the views of ``u`` (after a scan); ``priors``: also
+        its ``x⁻``, ``P⁻`` from the outputs of the last sample evaluated."""
+        x, P, pose, J_inv = self.state_views
+        state.x, state.pose, state.J_inv = x, pose, J_inv
+        if self.mode == "full":
+            state.P = P
+        if priors:
+            x_prior, _, P_prior, _ = self.outputs[:4]
+            state.x_prior = x_prior.copy()
+            if self.mode == "full":
+                state.P_prior = P_prior.copy()
+
+    def __call__(self, state: EstimatorState) -> bool:
+        """Evaluate on ``state`` and the sample in ``u``; True when the common case holds."""
+        self.load_state(state)
         self._eval()
         return bool(self.y[self._ok] == 1.0)
 
     def advance(self, state: EstimatorState) -> None:
         """Make the last call's output state the state (``state``'s arrays become :attr:`state_views`)."""
         self._u_state[:] = self._y_state
-        x, P, pose, J_inv = self.state_views
-        state.x, state.pose, state.J_inv = x, pose, J_inv
-        if self.mode == "full":
-            state.P = P
+        self.store_state(state, priors=False)
 
 
-def build_compiled_step(context: StepContext) -> CompiledStep | None:
-    """The compiled step of ``context``'s machine and filter mode, or None.
+def build_compiled_step(context: StepContext, mode: str | None = None) -> CompiledStep | None:
+    """The compiled step of ``context``'s machine and filter mode (or ``mode``), or None.
 
     None when no C compiler works or the model is not one the function is
     built for (two channels, the solver's anchors equal to the geometry's).
@@ -144,8 +179,14 @@ def build_compiled_step(context: StepContext) -> CompiledStep | None:
     usable = (model.H.shape[1] == N_CHANNELS
               and np.array_equal(anchors.base_anchors, context.base_anchors)
               and np.array_equal(anchors.platform_anchors, context.platform_anchors))
-    function = compiled_step_function(anchors, model.mode, model.n) if usable else None
-    return None if function is None else CompiledStep(function, model.mode, model.n)
+    if not usable:
+        return None
+    # The structural zeros of the models of any step length: those of two
+    # unrelated lengths (a zero of one length alone is a coincidence).
+    pattern = StepPattern.of(model, context.model(context.dt * PATTERN_PROBE_FACTOR))
+    mode = model.mode if mode is None else mode
+    function = compiled_step_function(anchors, mode, model.n, pattern)
+    return None if function is None else CompiledStep(function, mode, model.n, pattern)
 
 
 def compiled_step(kernel: CompiledStep, context: StepContext, state: EstimatorState,
@@ -157,7 +198,8 @@ def compiled_step(kernel: CompiledStep, context: StepContext, state: EstimatorSt
     if state.k == 0 or sample.restart or not sample.accel_ok.all() or state.mismatch.any():
         return None
     model = context.model(sample.t - state.t)
-    kernel.load(context, state, model)
+    if not kernel.load(context, state, model):
+        return None
     kernel.enc[:] = sample.encoders
     kernel.acc[:] = sample.accels
     kernel.acc_raw[:] = sample.accels

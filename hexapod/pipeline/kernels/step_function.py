@@ -40,11 +40,7 @@ import casadi as ca
 import numpy as np
 
 from kinematics import casadi_se3 as cse3
-from kinematics.forward_codegen import (
-    build_newton_function,
-    compile_function,
-    residual_and_jacobian,
-)
+from kinematics.forward_codegen import compile_function, newton_iterations, pose_jump, retract
 from kinematics.model_anchors import ModelAnchors
 from kinematics.strut_motion import GRAVITY_BASE
 
@@ -132,6 +128,84 @@ def _mat(v: ca.SX, start: int, rows: int, cols: int) -> ca.SX:
     return ca.reshape(v[start:start + rows * cols], cols, rows).T
 
 
+@dataclass(frozen=True)
+class StepPattern:
+    """Where the strut models' matrices can be non-zero: the compiled step skips the rest.
+
+    Boolean masks (row-major), the union over the six struts and over step
+    lengths: ``F`` and ``Q`` ``(n, n)``, ``H`` ``(2, n)``, ``C`` ``(2, n)``.
+    The default filter's ``F`` has 39 non-zeros of 100, ``H`` 3 of 20: the
+    generated products then cost a quarter of the dense ones.
+    """
+
+    F: tuple[tuple[bool, ...], ...]
+    Q: tuple[tuple[bool, ...], ...]
+    H: tuple[tuple[bool, ...], ...]
+    C: tuple[tuple[bool, ...], ...]
+
+    @classmethod
+    def of(cls, *models: object) -> StepPattern:
+        """The union of the non-zeros of the ``F``, ``Q``, ``H``, ``C`` of bank ``models``."""
+        masks = {}
+        for name in ("F", "Q", "H", "C"):
+            mask = np.zeros(np.shape(getattr(models[0], name))[1:], dtype=bool)
+            for model in models:
+                mask |= np.any(np.asarray(getattr(model, name)) != 0, axis=0)
+            masks[name] = tuple(tuple(bool(v) for v in row) for row in mask)
+        return cls(**masks)
+
+    @classmethod
+    def dense(cls, n: int) -> StepPattern:
+        """No structural zeros."""
+        full = tuple(tuple(True for _ in range(n)) for _ in range(n))
+        rows = tuple(tuple(True for _ in range(n)) for _ in range(N_CHANNELS))
+        return cls(F=full, Q=full, H=rows, C=rows)
+
+    def covers(self, model: object) -> bool:
+        """True when every non-zero of ``model``'s matrices lies inside this pattern."""
+        return all(not np.any(np.asarray(getattr(model, name))[:, ~np.array(getattr(self, name))])
+                   for name in ("F", "Q", "H", "C"))
+
+    def digest(self) -> str:
+        """A short hash of the masks (part of the compiled function's name)."""
+        bits = "".join("1" if v else "0" for name in ("F", "Q", "H", "C")
+                       for row in getattr(self, name) for v in row)
+        return hashlib.sha256(bits.encode()).hexdigest()[:8]
+
+
+def _pattern_mat(v: ca.SX, mask: tuple[tuple[bool, ...], ...]) -> ca.SX:
+    """The row-major matrix ``v`` with structural zeros outside ``mask``."""
+    rows, cols = len(mask), len(mask[0])
+    M = ca.SX(rows, cols)
+    for i in range(rows):
+        for j in range(cols):
+            if mask[i][j]:
+                M[i, j] = v[i * cols + j]
+    return M
+
+
+def _symmetric_mat(v: ca.SX, n: int) -> ca.SX:
+    """The symmetric ``(n, n)`` matrix of the upper triangle of row-major ``v``."""
+    return ca.vertcat(*[ca.horzcat(*[v[min(i, j) * n + max(i, j)] for j in range(n)])
+                        for i in range(n)])
+
+
+def _sym_product(A: ca.SX, B: ca.SX) -> ca.SX:
+    """``A Bᵀ`` known to be symmetric: the upper triangle computed, the lower mirrored.
+
+    The entries are summed over the structural non-zeros of the rows only.
+    """
+    n = A.shape[0]
+    rows_a = [[(k, A[i, k]) for k in range(A.shape[1]) if A[i, k].nnz()] for i in range(n)]
+    rows_b = [{k: B[j, k] for k in range(B.shape[1]) if B[j, k].nnz()} for j in range(n)]
+    M = [[ca.SX(0)] * n for _ in range(n)]
+    for i in range(n):
+        for j in range(i, n):
+            terms = [a * rows_b[j][k] for k, a in rows_a[i] if k in rows_b[j]]
+            M[i][j] = M[j][i] = sum(terms[1:], terms[0]) if terms else ca.SX(0)
+    return ca.vertcat(*[ca.horzcat(*row) for row in M])
+
+
 def _coupling(pose: ca.SX, J_inv: ca.SX, L_dot: ca.SX, dt: ca.SX,
               anchors: ModelAnchors) -> ca.SX:
     """``c`` (6,) of :func:`kinematics.strut_motion.coupling_from_twist_inputs`, symbolic."""
@@ -153,36 +227,42 @@ def _coupling(pose: ca.SX, J_inv: ca.SX, L_dot: ca.SX, dt: ca.SX,
     return ca.vertcat(*c)
 
 
-def _strut_functions(mode: str, n: int) -> tuple[ca.Function, ca.Function]:
+def _strut_functions(mode: str, n: int, pattern: StepPattern) -> tuple[ca.Function, ca.Function]:
     """One strut's prediction and two-channel update as SX functions (mapped over the six).
 
     ``predict(x, P, F, Q, C) -> (x⁻, P⁻, L̇⁻)``; ``update(x⁻, P⁻, z, H, R | K, S⁻¹,
     S_jj, C, gate) -> (x, P, NIS, gate_ok, L, L̇, var, y, S_jj)`` (the innovations and
     their variances are what the consistency monitor watches). Matrices are row-major
-    flat vectors; in steady mode the covariance arguments are absent.
+    flat vectors; in steady mode the covariance arguments are absent. Covariances
+    are read from their upper triangle and their products formed as symmetric
+    ones; the update is the Joseph form of :func:`estimation.filters.kalman.update`
+    written as ``A = P⁻ − K H P⁻``, ``P = A − (A Hᵀ) Kᵀ + K R Kᵀ``.
     """
     m = N_CHANNELS
     full = mode == "full"
     x, F, C = ca.SX.sym("x", n), ca.SX.sym("F", n * n), ca.SX.sym("C", 2 * n)
-    Fm, Cm = _mat(F, 0, n, n), _mat(C, 0, 2, n)
+    Fm, Cm = _pattern_mat(F, pattern.F), _pattern_mat(C, pattern.C)
     xp = Fm @ x
     P, Q = ca.SX.sym("P", n * n if full else 0), ca.SX.sym("Q", n * n if full else 0)
-    Pp = Fm @ _mat(P, 0, n, n) @ Fm.T + _mat(Q, 0, n, n) if full else ca.SX(0, 0)
+    if full:
+        Qm = _pattern_mat(Q, pattern.Q)
+        Pp = _sym_product(Fm @ _symmetric_mat(P, n), Fm) + Qm
+    else:
+        Pp = ca.SX(0, 0)
     predict = ca.Function("strut_predict", [x, P, F, Q, C],
                           [xp, ca.reshape(Pp.T, Pp.numel(), 1), Cm[1, :] @ xp])
     xp, Pp_flat = ca.SX.sym("x_prior", n), ca.SX.sym("P_prior", n * n if full else 0)
     z, H, gate = ca.SX.sym("z", m), ca.SX.sym("H", m * n), ca.SX.sym("gate")
-    Hm = _mat(H, 0, m, n)
+    Hm = _pattern_mat(H, pattern.H)
     y = z - Hm @ xp
     if full:
         R = ca.SX.sym("R", m * m)
-        Rm, Ppm = _mat(R, 0, m, m), _mat(Pp_flat, 0, n, n)
+        Rm, Ppm = _mat(R, 0, m, m), _symmetric_mat(Pp_flat, n)
         PHt = Ppm @ Hm.T
         S = Hm @ PHt + Rm
         S_inv = ca.inv(S)  # 2×2: the explicit inverse
         K = PHt @ S_inv
-        I_KH = ca.SX.eye(n) - K @ Hm
-        P_post = I_KH @ Ppm @ I_KH.T + K @ Rm @ K.T  # Joseph form, as estimation.filters.kalman
+        P_post = Ppm - _sym_product(K @ S, K)
         S_diag = ca.vertcat(S[0, 0], S[1, 1])
         var = Cm[0, :] @ P_post @ Cm[0, :].T
         gains = [R]
@@ -195,22 +275,37 @@ def _strut_functions(mode: str, n: int) -> tuple[ca.Function, ca.Function]:
     gate_ok = ca.logic_and(y[0] * y[0] / S_diag[0] <= gate, y[1] * y[1] / S_diag[1] <= gate)
     update = ca.Function(
         "strut_update", [xp, Pp_flat, z, H, *gains, C, gate],
-        [x_post, ca.reshape(P_post.T, P_post.numel(), 1), ca.dot(y, S_inv @ y), gate_ok,
-         Cm[0, :] @ x_post, Cm[1, :] @ x_post, var, y, S_diag])
+        [x_post, ca.reshape(ca.densify(P_post).T, P_post.numel(), 1), ca.dot(y, S_inv @ y),
+         gate_ok, Cm[0, :] @ x_post, Cm[1, :] @ x_post, var, y, S_diag])
     return predict, update
+
+
+#: Newton steps of the compiled step's FK. It starts from the last sample's pose
+#: advanced by the filters' predicted twist over the step, within ``a·dt²/2`` (a
+#: few nm at 1 kHz) of the solution, where one quadratic step reaches the
+#: residual tolerance; when it does not, the numpy step (the full solver) takes the sample.
+STEP_NEWTON_STEPS = 2
 
 
 def _pose_function(anchors: ModelAnchors) -> ca.Function:
     """FK, checks and TCP covariance of one sample as an SX function.
 
-    ``(pose, L, var, enc, acc_raw, gate_ok, range, stroke, limits, Ad) ->
-    (pose', J⁻¹, Σ_tcp, κ_F, ok)``; ``ok`` as in the module docstring.
+    ``(pose, twist_dt, L, var, enc, acc_raw, gate_ok, range, stroke, limits, Ad) ->
+    (pose', J⁻¹, Σ_tcp, κ_F, ok)``; ``ok`` as in the module docstring; the
+    Newton start is ``pose`` retracted by ``twist_dt`` (6,). ``J⁻¹``
+    is that of the last Newton iterate's Jacobian (the pose returned), κ_F
+    ``‖J‖_F ‖J⁻¹‖_F`` of the dimensionless Jacobian, as the solver reports it.
     """
     pose, L, var = ca.SX.sym("pose", 7), ca.SX.sym("L", 6), ca.SX.sym("var", 6)
+    twist_dt = ca.SX.sym("twist_dt", 6)
     enc, acc_raw, gate_ok = ca.SX.sym("enc", 6), ca.SX.sym("acc_raw", 6), ca.SX.sym("gate_ok", 6)
     rng, stroke, limits = ca.SX.sym("range", 6), ca.SX.sym("stroke", 12), ca.SX.sym("limits", 7)
     Ad = ca.SX.sym("Ad", 36)
-    x_new, res, kappa, jump = build_newton_function(anchors)(pose, L)
+    x_new, res, J_scaled = newton_iterations(retract(pose, twist_dt), L, anchors,
+                                             STEP_NEWTON_STEPS)
+    J_scaled_inv = _inverse(J_scaled)
+    kappa = ca.sqrt(ca.sumsqr(J_scaled) * ca.sumsqr(J_scaled_inv))
+    jump = pose_jump(pose, x_new)
     conds = [res[-1] <= limits[3], kappa <= limits[4], jump[0] <= limits[5],
              jump[1] <= limits[6]]
     for i in range(6):
@@ -219,16 +314,17 @@ def _pose_function(anchors: ModelAnchors) -> ca.Function:
     ok = conds[0]
     for cond in conds[1:]:
         ok = ca.logic_and(ok, cond)
-    _, J = residual_and_jacobian(x_new, L, anchors)
-    J_inv = _inverse(J)
+    # J = J_scaled · diag(1, 1, 1, ℓ, ℓ, ℓ) in model units, so J⁻¹'s rotation rows are /ℓ
+    ell = anchors.length_scale
+    J_inv = ca.vertcat(J_scaled_inv[0:3, :], J_scaled_inv[3:6, :] / ell)
     A = _mat(Ad, 0, 6, 6) @ J_inv
-    cov = A @ ca.diag(var) @ A.T
-    return ca.Function("pose_step", [pose, L, var, enc, acc_raw, gate_ok, rng, stroke, limits, Ad],
+    cov = _sym_product(A @ ca.diag(var), A)
+    return ca.Function("pose_step", [pose, twist_dt, L, var, enc, acc_raw, gate_ok, rng, stroke, limits, Ad],
                        [x_new, ca.reshape(J_inv.T, 36, 1), ca.reshape(cov.T, 36, 1), kappa, ok])
 
 
 def build_step_function(anchors: ModelAnchors, mode: str, n: int,
-                        name: str | None = None) -> ca.Function:
+                        pattern: StepPattern | None = None, name: str | None = None) -> ca.Function:
     """The common-case estimator step ``(u) -> (y)`` as a CasADi function (module docstring).
 
     ``u`` and ``y`` are flat vectors laid out by :func:`step_layout`; matrices
@@ -253,7 +349,8 @@ def build_step_function(anchors: ModelAnchors, mode: str, n: int,
         return u[a:b]
 
     limits = vec("limits")  # dt [s], coupling (0/1), gate, residual_tol [m], max_condition, jump
-    predict, update = _strut_functions(mode, n)
+    pattern = pattern if pattern is not None else StepPattern.dense(n)
+    predict, update = _strut_functions(mode, n, pattern)
     xp, Pp, L_dot = predict.map(6)(cols("x", n), cols("P", n * n if full else 0),
                                    cols("F", n * n), cols("Q", n * n if full else 0),
                                    cols("C", 2 * n))
@@ -270,8 +367,9 @@ def build_step_function(anchors: ModelAnchors, mode: str, n: int,
         xp, Pp, z, cols("H", m * n), *gains, cols("C", 2 * n), limits[2])
     if not full:
         var = vec("var").T
+    twist_dt = (_mat(vec("J_inv"), 0, 6, 6) @ L_dot.T) * limits[0]
     pose_new, J_inv, cov, kappa, ok = _pose_function(anchors)(
-        pose, L.T, var.T, vec("enc"), vec("acc_raw"), gate_ok.T, vec("range"), vec("stroke"),
+        pose, twist_dt, L.T, var.T, vec("enc"), vec("acc_raw"), gate_ok.T, vec("range"), vec("stroke"),
         limits, vec("Ad"))
     flat = {
         "x": ca.reshape(x, 6 * n, 1), "P": ca.reshape(P, P.numel(), 1), "pose": pose_new,
@@ -286,26 +384,40 @@ def build_step_function(anchors: ModelAnchors, mode: str, n: int,
     if name is None:
         digest = hashlib.sha256(anchors.base_anchors.tobytes()
                                 + anchors.platform_anchors.tobytes()).hexdigest()[:12]
-        name = f"hexpose_step_{mode}_{n}_{digest}"
+        name = f"hexpose_step_{mode}_{n}_{digest}_{pattern.digest()}"
     return ca.Function(name, [u], [out], ["u"], ["y"])
 
 
-#: Compiled step functions of this process, keyed by geometry and mode (None: no compiler).
-_COMPILED: dict[tuple[bytes, bytes, str, int], ca.Function | None] = {}
+#: Compiled step functions of this process, keyed by geometry, mode and pattern (None: no compiler).
+_COMPILED: dict[tuple[bytes, bytes, str, int, StepPattern], ca.Function | None] = {}
 
 
-def compiled_step_function(anchors: ModelAnchors, mode: str, n: int) -> ca.Function | None:
+def compiled_step_function(anchors: ModelAnchors, mode: str, n: int,
+                           pattern: StepPattern | None = None) -> ca.Function | None:
     """The compiled :func:`build_step_function` of ``anchors``, ``mode``, ``n``; None without C.
 
     Compiled once per process (and, through the cache of
     :func:`kinematics.forward_codegen.compile_function`, once per machine).
     The interpreted function is never used: it is slower than the numpy step.
     """
-    key = (anchors.base_anchors.tobytes(), anchors.platform_anchors.tobytes(), mode, n)
+    key = (anchors.base_anchors.tobytes(), anchors.platform_anchors.tobytes(), mode, n, pattern)
     if key not in _COMPILED:
-        _COMPILED[key] = compile_function(build_step_function(anchors, mode, n))
+        _COMPILED[key] = compile_function(step_function(anchors, mode, n, pattern))
     return _COMPILED[key]
 
 
-__all__ = ["N_CHANNELS", "StepLayout", "build_step_function",
-           "compiled_step_function", "step_layout"]
+#: Built (symbolic) step functions of this process, keyed as :data:`_COMPILED`.
+_BUILT: dict[tuple[bytes, bytes, str, int, StepPattern | None], ca.Function] = {}
+
+
+def step_function(anchors: ModelAnchors, mode: str, n: int,
+                  pattern: StepPattern | None = None) -> ca.Function:
+    """:func:`build_step_function`, built once per process (building costs ~1 s)."""
+    key = (anchors.base_anchors.tobytes(), anchors.platform_anchors.tobytes(), mode, n, pattern)
+    if key not in _BUILT:
+        _BUILT[key] = build_step_function(anchors, mode, n, pattern)
+    return _BUILT[key]
+
+
+__all__ = ["N_CHANNELS", "STEP_NEWTON_STEPS", "StepLayout", "StepPattern", "build_step_function",
+           "compiled_step_function", "step_function", "step_layout"]

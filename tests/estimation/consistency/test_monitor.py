@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from estimation.consistency.monitor import MonitorSpec, monitor_init, monitor_step
+from estimation.consistency.monitor import MonitorSpec, monitor_init, monitor_run, monitor_step
 from estimation.errors import ConfigError, DataError
 from estimation.filters import FLAGS, StrutModelSpec, fuse_strut
 from hexapod.twin.strut_bed import StrutBedSpec, simulate_strut_bed
@@ -154,3 +154,25 @@ def test_gating_cascade_is_stopped():
     gated = (on.flags & FLAGS["encoder_gated"])[overridden[0]:overridden[-1]] != 0
     runs = np.diff(np.flatnonzero(np.concatenate([[True], ~gated, [True]]))) - 1
     assert runs.max() <= MonitorSpec().max_encoder_gated
+
+
+def test_monitor_run_equals_steps_up_to_the_first_inconsistent_sample() -> None:
+    spec = MonitorSpec(whiteness_limit=0.5)
+    rng = np.random.default_rng(4)
+    state = monitor_init(spec, 0.02, (6,))
+    S = np.full((6, 2), 2.0)
+    # 200 consistent samples, then strut 4's accelerometer 3x its stated spread.
+    y = rng.standard_normal((300, 6, 2)) * np.sqrt(S)
+    y[200:, 3, 1] *= 3.0
+    stepped, first_step = state, None
+    for j in range(300):
+        stepped_next, mismatch, _, _ = monitor_step(spec, stepped, y[j] ** 2 / S, y[j], S)
+        if mismatch.any():
+            first_step = j
+            break
+        stepped = stepped_next
+    assert first_step is not None and first_step >= 200
+    run, first = monitor_run(spec, state, y ** 2 / S, y, np.broadcast_to(S, y.shape))
+    assert first == first_step
+    for name in ("mean_u2", "mean_lag", "history", "log_factor"):
+        np.testing.assert_array_equal(getattr(run, name), getattr(stepped, name))

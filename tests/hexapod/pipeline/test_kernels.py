@@ -27,6 +27,9 @@ from kinematics.forward import ForwardSolver
 #: against numpy/LAPACK): 1e-16 relative, amplified by the pose feedback of the
 #: coupling and by the innovation's cancellation (µm out of 1 m) to ~1e-10.
 RTOL = 1e-9
+#: Positions near zero (the platform's x, y at home) carry the round-off of a
+#: 1 m coordinate, ~1e-16 m: compared absolutely below this [m].
+POSITION_ATOL_M = 1e-14
 
 
 def _faulty(recording: Recording, hexapod: Hexapod) -> Recording:
@@ -64,7 +67,7 @@ def _assert_same(reference: list, fast: list) -> None:
     np.testing.assert_array_equal([e.flags for e in fast], [e.flags for e in reference])
     for a, b in zip(reference, fast, strict=True):
         xa, xb = pin.SE3ToXYZQUAT(a.pose), pin.SE3ToXYZQUAT(b.pose)
-        np.testing.assert_allclose(xb[:3], xa[:3], rtol=RTOL)
+        np.testing.assert_allclose(xb[:3], xa[:3], rtol=RTOL, atol=POSITION_ATOL_M)
         np.testing.assert_allclose(xb[3:], xa[3:], rtol=0, atol=RTOL)  # unit quaternion
         if a.ok:
             scale = np.abs(a.covariance).max()

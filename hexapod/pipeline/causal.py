@@ -1,0 +1,403 @@
+"""The causal pass over a whole recording: the edge at once, the common case in the compiled scan.
+
+:meth:`PoseEstimator.step` checks and converts one sample, steps the filters
+and builds a :class:`~hexapod.pipeline.results.PoseEstimate`: right for a
+stream, but for a recording most of that is per-sample Python around a few µs
+of arithmetic. Here the same pass is split:
+
+1. :func:`recording_samples` checks and converts every sample at once, with
+   the flags :meth:`PoseEstimator.sample` would raise (units, saturation, time
+   steps, gaps, warm-up, faults found by the pre-pass);
+2. runs of samples in the common case (filters started, no restart, every
+   accelerometer usable, no model mismatch, one step length) go through
+   :class:`~hexapod.pipeline.kernels.scan.CompiledScan`, which stops at the
+   first sample the compiled step declines; that sample, and every other, takes
+   :meth:`PoseEstimator.step_sample` (the numpy step, the monitor) exactly as
+   a stream would;
+3. the consistency monitor judges the scanned samples at its own period; when
+   a judgement finds a mismatch, the scan is re-run up to that sample and the
+   stream goes on from there.
+
+The numbers are those of the streaming loop (a test holds them within 1e-9):
+the scan runs the streaming step's own compiled function on the same state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from estimation.errors import DataError
+from hexapod.io.recording import Recording
+from hexapod.io.results import PoseFlag
+from hexapod.pipeline.bank import held_covariance_model
+from hexapod.pipeline.kernels.context import NEAR_SINGULAR_CONDITION, Sample
+from hexapod.pipeline.results import strut_flags, strut_flags_rows
+
+if TYPE_CHECKING:
+    from hexapod.pipeline.estimator import PoseEstimator
+
+#: Samples per call of the scan: large enough that the call's cost vanishes,
+#: small enough that its rows stay in cache.
+SCAN_CHUNK = 512
+
+#: A full filter's covariance is held (and the constant-gain step run) once the
+#: part of it still to move, extrapolated from its change over the last two
+#: scans of one step model (a geometric convergence), is below this relative to
+#: the diagonal's scales: the held covariance then gives the streaming loop's
+#: numbers within about that. A change below :data:`HOLD_FLOOR` (the
+#: round-off a converged recursion keeps making) holds it at once.
+HOLD_TOLERANCE = 1e-11
+HOLD_FLOOR = 1e-14
+
+
+@dataclass(frozen=True)
+class RecordingSamples:
+    """Every sample of a recording checked and converted, as :meth:`PoseEstimator.sample` does one.
+
+    ``t`` ``(N,)`` [s], ``encoders`` and ``accels`` ``(N, 6)`` [m, m/s²],
+    ``accel_ok`` and ``saturated`` ``(N, 6)``, ``restart`` ``(N,)`` (the first
+    sample and every gap), ``flags`` ``(N,)`` the bits decided before the
+    filters, ``step_keys`` ``(N,)`` each step's length in ns (the model cache key).
+    """
+
+    t: np.ndarray
+    encoders: np.ndarray
+    accels: np.ndarray
+    accel_ok: np.ndarray
+    saturated: np.ndarray
+    restart: np.ndarray
+    flags: np.ndarray
+    step_keys: np.ndarray
+
+    def sample(self, k: int) -> Sample:
+        """Sample ``k`` as the numpy step takes it."""
+        return Sample(float(self.t[k]), self.encoders[k], self.accels[k], self.accel_ok[k],
+                      self.saturated[k], bool(self.restart[k]), int(self.flags[k]))
+
+
+def _finite(name: str, values: np.ndarray, unit: str) -> None:
+    bad = ~np.isfinite(values)
+    if bad.any():
+        k, i = np.argwhere(bad)[0]
+        raise DataError(f"{name}[{i}] (leg {i + 1}): {values[k, i]} sample; expected finite {unit}")
+
+
+def recording_samples(estimator: PoseEstimator, recording: Recording,
+                      sensor_faulty: np.ndarray | None = None,
+                      accel_faulty: np.ndarray | None = None) -> RecordingSamples:
+    """The edge of every sample of ``recording`` (its encoders corrected already).
+
+    ``sensor_faulty`` and ``accel_faulty`` ``(N, 6)``: the pre-pass's faults
+    (``SENSOR_FAULT`` flags; an accelerometer left out).
+
+    Raises
+    ------
+    DataError
+        As :meth:`PoseEstimator.sample` would at the first bad sample.
+    """
+    settings, dt = estimator.settings, estimator.dt
+    t = np.asarray(recording.t, dtype=float)
+    if not np.isfinite(t).all():
+        raise DataError(f"t: {t[~np.isfinite(t)][0]!r}; expected a finite time in s")
+    _finite("encoders", recording.encoders, "m")
+    _finite("accels", recording.accels, settings.accel_units)
+    if recording.temperatures is not None:
+        _finite("temperatures", recording.temperatures, "degC")
+    steps = np.diff(t)
+    if (steps <= 0).any():
+        k = int(np.flatnonzero(steps <= 0)[0])
+        raise DataError(f"t: {float(t[k + 1])!r} s after {float(t[k])!r} s; expected a time "
+                        "after the last sample's (strictly increasing)")
+    accels, saturated = estimator.accelerations(recording.accels, recording.temperatures)
+    n = len(t)
+    flags = np.full(n, 0 if settings.identified else int(PoseFlag.NO_MODEL), dtype=np.int64)
+    restart = np.zeros(n, dtype=bool)
+    restart[0] = True
+    gap = steps > settings.max_gap_factor * dt
+    # (1e-6: the timestamps' own rounding, as written in a file)
+    irregular = gap | (np.abs(steps - dt) > (settings.dt_tolerance + 1e-6) * dt)
+    restart[1:] |= gap
+    flags[1:] |= np.where(irregular, int(PoseFlag.TIME_IRREGULAR), 0)
+    flags |= np.where(t - t[0] < settings.warmup_s, int(PoseFlag.WARMUP), 0)
+    accel_ok = ~saturated
+    if sensor_faulty is not None:
+        flags |= strut_flags_rows(sensor_faulty, PoseFlag.SENSOR_FAULT)
+    if accel_faulty is not None:
+        accel_ok &= ~accel_faulty
+    step_keys = np.zeros(n, dtype=np.int64)
+    step_keys[1:] = (steps * 1e9 + 0.5).astype(np.int64)
+    return RecordingSamples(t, np.asarray(recording.encoders, dtype=float), accels, accel_ok,
+                            saturated, restart, flags, step_keys)
+
+
+@dataclass
+class CausalArrays:
+    """What the causal pass writes per sample; the history only for the smoother."""
+
+    platform: np.ndarray
+    covariances: np.ndarray
+    lengths: np.ndarray
+    variances: np.ndarray
+    nis: np.ndarray
+    flags: np.ndarray
+    history: dict[str, np.ndarray] | None = None
+
+    @classmethod
+    def empty(cls, n: int, m: int, history: bool) -> CausalArrays:
+        """Arrays for ``n`` samples of filters with ``m`` states."""
+        hist = None
+        if history:
+            hist = {"x_prior": np.empty((n, 6, m)), "P_prior": np.empty((n, 6, m, m)),
+                    "x": np.empty((n, 6, m)), "P": np.empty((n, 6, m, m)),
+                    "breaks": np.zeros((n, 6), dtype=bool), "F_index": np.zeros(n, np.int64)}
+        return cls(np.empty((n, 7)), np.empty((n, 6, 6)), np.empty((n, 6)), np.empty((n, 6)),
+                   np.empty((n, 6)), np.zeros(n, dtype=np.int64), hist)
+
+
+class _ModelTable:
+    """The distinct step models of a pass, numbered for the smoother's transition table."""
+
+    def __init__(self) -> None:
+        self.index: dict[int, int] = {}
+        self.F: list[np.ndarray] = []
+
+    def number(self, model: object) -> int:
+        key = id(model)
+        if key not in self.index:
+            self.index[key] = len(self.F)
+            self.F.append(model.F)  # type: ignore[attr-defined]
+        return self.index[key]
+
+
+def _next_true(mask: np.ndarray, *, strict: bool = False) -> np.ndarray:
+    """``(N,)`` index of the first True of ``mask`` at or after (``strict``: after) each sample
+    (``N`` where none)."""
+    n = len(mask)
+    idx = np.append(np.flatnonzero(mask), n)
+    return idx[np.searchsorted(idx, np.arange(n) + (1 if strict else 0))]
+
+
+def _normalised_change(P_old: np.ndarray, P_new: np.ndarray) -> float:
+    """Largest change of the covariances ``(6, n, n)`` relative to their diagonals' scales."""
+    d = 1.0 / np.sqrt(np.diagonal(P_new, axis1=-2, axis2=-1))
+    return float(np.max(np.abs(P_new - P_old) * d[:, :, None] * d[:, None, :]))
+
+
+@dataclass
+class _Held:
+    """A converged covariance held for one step model, and the model that runs it."""
+
+    model: object
+    epoch: int
+    steady: object
+
+
+class _CausalPass:
+    """One causal pass: the arrays it fills, the scans it uses, the covariance it may hold."""
+
+    def __init__(self, estimator: PoseEstimator, samples: RecordingSamples, history: bool) -> None:
+        self.estimator, self.samples = estimator, samples
+        n = len(samples.t)
+        self.out = CausalArrays.empty(n, estimator.context.n, history)
+        self.table = _ModelTable()
+        self.scan = estimator.batch_scan(history=history)
+        full = estimator.settings.filter_mode == "full"
+        self.held_scan = estimator.batch_scan(history=history, mode="steady") \
+            if full and self.scan is not None else None
+        self.held: _Held | None = None
+        #: (model, epoch, change) of the last whole scan that ran the full covariance.
+        self.last_change: tuple[object, int, float] | None = None
+        self.rows = {id(scan): np.empty((SCAN_CHUNK, scan.width))
+                     for scan in (self.scan, self.held_scan) if scan is not None}
+        self.readings = np.empty((SCAN_CHUNK, 18))
+        # Where the scan may not run: a restart or an unusable accelerometer.
+        blocked = samples.restart | ~samples.accel_ok.all(axis=1)
+        self.blocked = blocked
+        self.next_blocked = _next_true(blocked)
+        # The end of each run of one step length (a sample whose step differs from the last's).
+        changed = np.zeros(n, dtype=bool)
+        changed[2:] = np.diff(samples.step_keys[1:]) != 0
+        self.next_change = _next_true(changed, strict=True)
+
+    def run(self, on_first: object, bar: object) -> None:
+        samples, estimator = self.samples, self.estimator
+        n = len(samples.t)
+        k = 0
+        while k < n:
+            state = estimator.state
+            taken = 0
+            if self.scan is not None and state.started and not self.blocked[k] \
+                    and not state.mismatch.any():
+                end = min(k + SCAN_CHUNK, int(self.next_blocked[k]), int(self.next_change[k]))
+                taken = self._scan_run(k, end)
+            if taken == 0:
+                self._numpy_sample(k)
+                taken = 1
+                if k == 0 and on_first is not None:
+                    on_first()  # type: ignore[operator]
+            k += taken
+            if bar is not None:
+                bar.update(taken)  # type: ignore[attr-defined]
+
+    def _numpy_sample(self, k: int) -> None:
+        estimator, out = self.estimator, self.out
+        self.held = None  # the numpy step may move the covariance
+        sample = self.samples.sample(k)
+        est = estimator.step_sample(sample)
+        state = estimator.state
+        out.platform[k] = state.pose
+        out.covariances[k] = est.covariance
+        out.lengths[k] = est.lengths
+        out.variances[k] = np.diagonal(est.length_covariance)
+        out.nis[k] = est.nis
+        out.flags[k] = est.flags
+        if out.history is not None:
+            h = out.history
+            h["x_prior"][k], h["P_prior"][k] = state.x_prior, state.P_prior
+            h["x"][k], h["P"][k] = state.x, state.P
+            h["F_index"][k] = self.table.number(state.model)
+            h["breaks"][k] = (state.rejections > 0) | state.restarted | ~sample.accel_ok
+
+    def _scan_run(self, k: int, end: int) -> int:
+        """Scan samples ``k:end`` (one step length); return how many were taken (0: none)."""
+        estimator, samples = self.estimator, self.samples
+        context, state = estimator.context, estimator.state
+        model = context.model(samples.t[k] - state.t)
+        held = self.held
+        if held is not None and (held.model is not model or held.epoch != state.epoch):
+            held = self.held = None
+        scan = self.scan if held is None else self.held_scan
+        assert scan is not None
+        kernel = scan.kernel
+        if not kernel.load(context, state, model if held is None else held.steady):
+            return 0
+        kernel.load_state(state)
+        count = end - k
+        readings, rows = self.readings, self.rows[id(scan)]
+        readings[:count, 0:6] = samples.encoders[k:end]
+        readings[:count, 6:12] = samples.accels[k:end]
+        readings[:count, 12:18] = samples.accels[k:end]
+        start_state = kernel.u[:kernel.layout.n_state].copy()
+        taken = scan(readings[:count], rows)
+        if taken == 0:
+            return 0
+        fields = scan.fields
+        mismatch_at = self._judge(state, model, rows, fields, taken)
+        # The kernel's output buffer holds the last sample's outputs only if the scan ran to the end.
+        last_outputs = taken == count
+        if 0 <= mismatch_at < taken - 1:
+            # Go on from the judged sample: re-run the scan up to it (the same numbers).
+            kernel.u[:kernel.layout.n_state] = start_state
+            taken = scan(readings[:mismatch_at + 1], rows)
+            assert taken == mismatch_at + 1
+            last_outputs = True
+        self._store(k, taken, rows, fields, model, mismatch_at >= 0)
+        a, b = fields["y"]
+        state.innovations = rows[taken - 1, a:b].reshape(6, 2).copy()
+        a, b = fields["S_diag"]
+        state.innovation_variances = rows[taken - 1, a:b].reshape(6, 2).copy()
+        kernel.store_state(state, priors=last_outputs and held is None)
+        if held is not None:
+            state.x_prior = kernel.outputs[0].copy() if last_outputs else state.x_prior
+        state.model = model
+        state.rejections[:] = 0
+        state.restarted[:] = False
+        state.used[:] = True
+        state.t = float(samples.t[k + taken - 1])
+        state.k += taken
+        if held is None and self.held_scan is not None and taken == SCAN_CHUNK \
+                and mismatch_at < 0:
+            self._maybe_hold(model, start_state, kernel)
+        return taken
+
+    def _judge(self, state: object, model: object, rows: np.ndarray,
+               fields: dict[str, tuple[int, int]], taken: int) -> int:
+        """The monitor's judgements within a scan, as the stream would make them: the row of
+        the first that raised a mismatch (-1: none)."""
+        monitor = self.estimator.monitor
+        if state.monitor is None:  # type: ignore[attr-defined]
+            return -1
+        state.model = model  # type: ignore[attr-defined]
+        state.used[:] = True  # type: ignore[attr-defined]
+        state.rejections[:] = 0  # type: ignore[attr-defined]
+        # rows j with (state.k + j + 1) % every == 0
+        first = (-(state.k + 1)) % monitor.every  # type: ignore[attr-defined]
+        judged = np.arange(first, taken, monitor.every)
+        a, b = fields["y"]
+        c, d = fields["S_diag"]
+        stop = monitor.judge_run(state, rows[judged, a:b].reshape(-1, 6, 2),  # type: ignore[arg-type]
+                                 rows[judged, c:d].reshape(-1, 6, 2))
+        return int(judged[stop]) if stop < len(judged) else -1
+
+    def _store(self, k: int, taken: int, rows: np.ndarray, fields: dict[str, tuple[int, int]],
+               model: object, mismatch: bool) -> None:
+        out, stop, r = self.out, k + taken, rows[:taken]
+        state = self.estimator.state
+        a, b = fields["pose"]
+        out.platform[k:stop] = r[:, a:b]
+        a, b = fields["cov"]
+        out.covariances[k:stop] = r[:, a:b].reshape(taken, 6, 6)
+        a, b = fields["lengths"]
+        out.lengths[k:stop] = r[:, a:b]
+        a, b = fields["length_cov"]
+        out.variances[k:stop] = r[:, a:b].reshape(taken, 6, 6).diagonal(axis1=1, axis2=2)
+        a, b = fields["nis"]
+        out.nis[k:stop] = r[:, a:b]
+        a = fields["kappa"][0]
+        flags = self.samples.flags[k:stop] | np.where(r[:, a] > NEAR_SINGULAR_CONDITION,
+                                                      int(PoseFlag.NEAR_SINGULAR), 0)
+        if mismatch:
+            flags[-1] |= strut_flags(state.mismatch, PoseFlag.MODEL_MISMATCH)
+        out.flags[k:stop] = flags
+        if out.history is None:
+            return
+        h, m = out.history, self.estimator.context.n
+        for name in ("x_prior", "x"):
+            a, b = fields[name]
+            h[name][k:stop] = r[:, a:b].reshape(taken, 6, m)
+        if self.held is None:
+            for name in ("P_prior", "P"):
+                a, b = fields[name]
+                h[name][k:stop] = r[:, a:b].reshape(taken, 6, m, m)
+        else:
+            h["P_prior"][k:stop] = state.P_prior
+            h["P"][k:stop] = state.P
+        h["F_index"][k:stop] = self.table.number(model)
+
+    def _maybe_hold(self, model: object, start_state: np.ndarray, kernel: object) -> None:
+        """Hold the covariance once what it has still to move is below :data:`HOLD_TOLERANCE`."""
+        state = self.estimator.state
+        a, b = kernel.layout.inputs["P"]  # type: ignore[attr-defined]
+        change = _normalised_change(start_state[a:b].reshape(state.P.shape), state.P)
+        last = self.last_change
+        self.last_change = (model, state.epoch, change)
+        if change >= HOLD_FLOOR:
+            if last is None or last[0] is not model or last[1] != state.epoch:
+                return
+            ratio = change / max(last[2], 1e-300)
+            if not (ratio < 0.99 and change * ratio / (1.0 - ratio) < HOLD_TOLERANCE):
+                return
+        self.held = _Held(model, state.epoch, held_covariance_model(
+            model, state.P_prior, state.P))  # type: ignore[arg-type]
+
+
+def causal_pass(estimator: PoseEstimator, samples: RecordingSamples, *, history: bool = False,
+                on_first: object = None, bar: object = None) -> tuple[CausalArrays, np.ndarray]:
+    """Run the estimator over every sample (state reset first): the arrays and the F table.
+
+    ``on_first``: called with no argument after the first sample (the unit
+    check needs the start's state). ``bar``: a tqdm bar to advance.
+    """
+    estimator.reset()
+    run = _CausalPass(estimator, samples, history)
+    run.run(on_first, bar)
+    m = estimator.context.n
+    F = np.stack(run.table.F) if run.table.F else np.empty((0, 6, m, m))
+    return run.out, F
+
+
+__all__ = ["HOLD_FLOOR", "HOLD_TOLERANCE", "SCAN_CHUNK", "CausalArrays", "RecordingSamples", "causal_pass",
+           "recording_samples"]

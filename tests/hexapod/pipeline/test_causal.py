@@ -1,0 +1,132 @@
+"""The batch causal pass (compiled scan, held covariance, monitor judged per run) equals the stream."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hexapod.io.recording import Recording
+from hexapod.io.results import PoseFlag
+from hexapod.model import Hexapod
+from hexapod.pipeline import EstimatorSettings, PoseEstimator
+from hexapod.pipeline import causal as causal_module
+from hexapod.pipeline.causal import recording_samples
+from hexapod.twin.hexapod_twin import TwinRun
+from kinematics import se3_to_xyzquat
+from kinematics.forward import ForwardSolver
+
+#: The issue's bar: batch equals the streaming loop to 1e-9 (relative; positions near
+#: zero absolutely within 1e-14 m, the round-off of a 1 m coordinate).
+RTOL = 1e-9
+POSITION_ATOL_M = 1e-14
+
+
+def _stream(est: PoseEstimator, rec: Recording) -> dict[str, np.ndarray]:
+    """The streaming loop over the same checked samples (the numpy step where it must)."""
+    est.set_dt(rec.dt)
+    samples = recording_samples(est, rec)
+    out = [est.step_sample(samples.sample(k)) for k in range(len(rec))]
+    return {"poses": np.array([se3_to_xyzquat(e.pose) for e in out]),
+            "covariances": np.array([e.covariance for e in out]),
+            "lengths": np.array([e.lengths for e in out]),
+            "variances": np.array([np.diag(e.length_covariance) for e in out]),
+            "nis": np.array([e.nis for e in out]),
+            "flags": np.array([e.flags for e in out])}
+
+
+def _assert_equal(batch, stream: dict[str, np.ndarray]) -> None:  # type: ignore[no-untyped-def]
+    np.testing.assert_array_equal(batch.flags, stream["flags"])
+    ok = (batch.flags & PoseFlag.NO_POSE) == 0
+    np.testing.assert_allclose(batch.poses[ok, :3], stream["poses"][ok, :3], rtol=RTOL,
+                               atol=POSITION_ATOL_M)
+    np.testing.assert_allclose(batch.poses[ok, 3:], stream["poses"][ok, 3:], rtol=0, atol=RTOL)
+    scale = np.abs(stream["covariances"][ok]).max(axis=(1, 2))[:, None, None]
+    np.testing.assert_allclose(batch.covariances[ok] / scale, stream["covariances"][ok] / scale,
+                               rtol=0, atol=RTOL)
+    np.testing.assert_allclose(batch.lengths, stream["lengths"], rtol=RTOL)
+    np.testing.assert_allclose(batch.length_variances, stream["variances"], rtol=RTOL)
+    np.testing.assert_allclose(batch.nis, stream["nis"], rtol=RTOL, atol=1e-7)
+
+
+def _troubled(rec: Recording, hexapod: Hexapod) -> Recording:
+    """A spike, a saturated accelerometer, a strut beyond its stroke, a 30 ms gap, and
+    strut 5's accelerometer 4× noisier than its model for 0.4 s (the consistency monitor
+    raises a mismatch in the middle of a scan, which must stop where the stream does)."""
+    enc, acc = rec.encoders.copy(), rec.accels.copy()
+    acc[1700:2100, 4] += 0.04 * np.random.default_rng(1).standard_normal(400)
+    enc[1500, 2] += 1e-3
+    acc[800:850, 1] = EstimatorSettings().accelerometers[1].range_m_s2
+    enc[1000:1020, 3] = hexapod.geometry.length_max + 0.01
+    t = rec.t.copy()
+    t[1200:] += 0.03
+    return Recording(t=t, encoders=enc, accels=acc, temperatures=rec.temperatures, source="test")
+
+
+def _count_scans(monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    taken: list[int] = []
+    original = causal_module._CausalPass._scan_run
+
+    def counting(self, k: int, end: int) -> int:  # type: ignore[no-untyped-def]
+        n = original(self, k, end)
+        taken.append(n)
+        return n
+
+    monkeypatch.setattr(causal_module._CausalPass, "_scan_run", counting)
+    return taken
+
+
+@pytest.mark.parametrize("mode", ["full", "steady"])
+def test_batch_equals_streaming_through_faults_gaps_and_a_wrong_model(
+        monkeypatch: pytest.MonkeyPatch, hexapod: Hexapod, solver: ForwardSolver,
+        short_run: TwinRun, told: EstimatorSettings, mode: str) -> None:
+    settings = told.with_changes(filter_mode=mode, faults=None, max_rejections=1)
+    rec = _troubled(short_run.recording, hexapod)
+    stream = _stream(PoseEstimator(hexapod, settings, solver=solver), rec)
+    taken = _count_scans(monkeypatch)
+    batch = PoseEstimator(hexapod, settings, solver=solver).run(rec)
+    assert sum(taken) > 0.5 * len(rec)  # the scan carried most of the run
+    flags = stream["flags"]
+    for bit in (PoseFlag.ENCODER_REJECTED, PoseFlag.ACCEL_SATURATED, PoseFlag.NO_POSE,
+                PoseFlag.TIME_IRREGULAR, PoseFlag.MODEL_MISMATCH):
+        assert (flags & bit).any(), bit
+    _assert_equal(batch, stream)
+
+
+def test_held_covariance_gives_the_streaming_numbers(monkeypatch: pytest.MonkeyPatch,
+                                                     hexapod: Hexapod, solver: ForwardSolver,
+                                                     short_run: TwinRun,
+                                                     told: EstimatorSettings) -> None:
+    # 20 laps of the short run (it starts and ends at rest at home): the full
+    # filter's covariance converges (its slowest state, the accelerometer bias, in
+    # ~30 s) and the scan holds it.
+    rec = short_run.recording
+    laps = 20
+    n = len(rec)
+    long = Recording(t=np.arange(laps * n) * rec.dt, encoders=np.tile(rec.encoders, (laps, 1)),
+                     accels=np.tile(rec.accels, (laps, 1)), source="laps")
+    held: list[int] = []
+    original = causal_module._CausalPass._scan_run
+
+    def watching(self, k: int, end: int) -> int:  # type: ignore[no-untyped-def]
+        out = original(self, k, end)
+        if self.held is not None:
+            held.append(out)
+        return out
+
+    monkeypatch.setattr(causal_module._CausalPass, "_scan_run", watching)
+    settings = told.with_changes(faults=None)
+    batch = PoseEstimator(hexapod, settings, solver=solver).run(long)
+    assert sum(held) > 0.2 * len(long)
+    _assert_equal(batch, _stream(PoseEstimator(hexapod, settings, solver=solver), long))
+
+
+def test_batch_without_a_compiler_is_the_numpy_stream(hexapod: Hexapod, solver: ForwardSolver,
+                                                      short_run: TwinRun,
+                                                      told: EstimatorSettings) -> None:
+    rec = short_run.recording.slice(0, 600)
+    settings = told.with_changes(faults=None)
+    est = PoseEstimator(hexapod, settings, solver=solver, compiled_step=False)
+    assert est.batch_scan() is None
+    batch = est.run(rec)
+    _assert_equal(batch, _stream(PoseEstimator(hexapod, settings, solver=solver,
+                                               compiled_step=False), rec))
