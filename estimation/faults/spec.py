@@ -226,6 +226,11 @@ class FaultReport:
     offline_bits: NDArray[np.int64]
     dt: float
 
+    def window(self, start: int, stop: int) -> FaultReport:
+        """The report of samples ``start:stop`` only."""
+        return FaultReport(bits=self.bits[..., start:stop],
+                           offline_bits=self.offline_bits[..., start:stop], dt=self.dt)
+
     def intervals(self, kind: SensorFault, strut: int | None = None,
                   *, offline: bool = False) -> list[tuple[int, int]]:
         """``[start, stop)`` sample ranges where ``kind`` is set (``strut``: leading index)."""

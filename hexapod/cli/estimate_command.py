@@ -4,8 +4,14 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from hexapod.cli import _files
+
+if TYPE_CHECKING:
+    from hexapod.io.recording import Recording
+    from hexapod.model import Hexapod
+    from hexapod.pipeline.settings import EstimatorSettings
 
 #: Recordings longer than this many samples get a progress bar.
 PROGRESS_MIN_SAMPLES = 20_000
@@ -130,6 +136,8 @@ def run(args: argparse.Namespace) -> int:
     for line in recording.notes:
         _files.note(line)
     progress = len(recording) > PROGRESS_MIN_SAMPLES
+    if recording.reference is None and not args.smooth:
+        return _stream_out(args, hexapod, recording, settings, progress)
     identification = None
     if not settings.identified and not args.no_identify:
         identification = identify_machine(hexapod, recording, settings, progress=progress)
@@ -153,4 +161,31 @@ def run(args: argparse.Namespace) -> int:
         print(f"flags: {counts}")
     if has_reference:
         print(format_table(evaluation.table))
+    return 0
+
+
+def _stream_out(args: argparse.Namespace, hexapod: Hexapod, recording: Recording,
+                settings: EstimatorSettings, progress: bool) -> int:
+    """No reference, causal: estimate and write in chunks (a long run's output is never held)."""
+    import itertools
+
+    from hexapod.pipeline import PoseEstimator
+    from hexapod.pipeline.identify import model_metadata
+    from hexapod.pipeline.results import write_trajectory_chunks
+
+    estimator = PoseEstimator(hexapod, settings)
+    chunks = estimator.run_chunks(recording, progress=progress,
+                                  identify=not settings.identified and not args.no_identify)
+    first = next(chunks)  # identification (if any) happens before the first chunk
+    identification = estimator.identification
+    if identification is not None:
+        print(f"identified on {args.recording.name} ({identification.seconds:.1f} s):")
+        print(identification.table())
+    key = "fused, causal" + ("" if estimator.settings.coupling else ", no coupling")
+    written = write_trajectory_chunks(args.out, itertools.chain([first], chunks),
+                                      _files.command_line(args),
+                                      extra=model_metadata(estimator.settings, identification))
+    print(f"wrote {written.path}: {written.rows} poses ({key}); {written.flagged} sample(s) flagged")
+    if written.flagged:
+        print("flags: " + ", ".join(f"{name} {n}" for name, n in written.flag_counts.items()))
     return 0

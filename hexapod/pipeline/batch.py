@@ -13,18 +13,20 @@ once, warm-started from the causal poses.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
 from estimation.errors import ConfigError, DataError
-from estimation.faults import SensorFault
+from estimation.faults import FaultReport, SensorFault
 from estimation.filters.smoother import rts_smooth_arrays
 from estimation.sensors.units import STANDARD_GRAVITY
 from hexapod.io.recording import Recording
 from hexapod.io.results import PoseFlag
-from hexapod.pipeline.causal import CausalArrays, causal_pass, recording_samples
+from hexapod.pipeline.causal import CausalArrays, causal_chunks, causal_pass
+from hexapod.pipeline.edge import RecordingSamples, recording_samples
 from hexapod.pipeline.prepass import ACCEL_FAULTS, encoder_steps, prepass
 from hexapod.pipeline.results import EstimatedTrajectory
 from kinematics import ik_jacobian, rt_to_xyzquat, tcp_adjoint, xyzquat_to_rt
@@ -96,14 +98,14 @@ def check_accel_units(estimator: PoseEstimator, recording: Recording) -> None:
             )
 
 
-def run_recording(
-    estimator: PoseEstimator, recording: Recording, *, smooth: bool = False,
-    progress: bool = False, identify: bool | None = None,
-) -> tuple[EstimatedTrajectory, EstimatedTrajectory | None]:
-    """Estimate every sample of ``recording``: ``(causal, smoothed or None)``.
+def prepare_recording(estimator: PoseEstimator, recording: Recording, *, smooth: bool = False,
+                      progress: bool = False, identify: bool | None = None
+                      ) -> tuple[Recording, RecordingSamples, FaultReport | None]:
+    """Check ``recording``, correct its encoders, identify if asked, find its faults.
 
-    See :meth:`PoseEstimator.run`; the smoothed estimate reuses the causal
-    pass, so asking for both costs one pass and one smoothing.
+    Returns the corrected recording, its samples at the edge (the estimator's
+    nominal period set to the recording's) and the fault report (None with
+    fault detection off). See :meth:`PoseEstimator.run`.
     """
     if not isinstance(recording, Recording):
         raise DataError(f"recording: {recording!r}; expected a hexapod.io.Recording "
@@ -129,7 +131,6 @@ def run_recording(
         estimator.set_model(identify_machine(estimator.hexapod, recording, estimator.settings,
                                              solver=estimator.solver, progress=progress,
                                              before=before))
-    n = len(recording)
     estimator.set_dt(recording.dt)
     faults = None if before is None else before.faults
     sensor_faulty = accel_faulty = None
@@ -142,15 +143,28 @@ def run_recording(
         sensor_faulty = (fault_bits != 0) | encoder_steps(recording.encoders, jumps,
                                                           ENCODER_STEP_THRESHOLD_M)
         accel_faulty = (fault_bits & ACCEL_FAULTS) != 0
-    samples = recording_samples(estimator, recording, sensor_faulty, accel_faulty)
-    bar = _progress(n, progress)
+    return recording, recording_samples(estimator, recording, sensor_faulty, accel_faulty), faults
+
+
+def run_recording(
+    estimator: PoseEstimator, recording: Recording, *, smooth: bool = False,
+    progress: bool = False, identify: bool | None = None,
+) -> tuple[EstimatedTrajectory, EstimatedTrajectory | None]:
+    """Estimate every sample of ``recording``: ``(causal, smoothed or None)``.
+
+    See :meth:`PoseEstimator.run`; the smoothed estimate reuses the causal
+    pass, so asking for both costs one pass and one smoothing.
+    """
+    recording, samples, faults = prepare_recording(estimator, recording, smooth=smooth,
+                                                   progress=progress, identify=identify)
+    bar = _progress(len(recording), progress)
     try:
         out, F_table = causal_pass(estimator, samples, history=smooth, bar=bar,
                                    on_first=lambda: check_accel_units(estimator, recording))
     finally:
         if bar is not None:
             bar.close()
-    causal = _trajectory(estimator, recording, out, faults)
+    causal = _trajectory(estimator, recording.t, out, faults)
     if not smooth:
         return causal, None
     h = out.history
@@ -161,6 +175,27 @@ def run_recording(
     return causal, _smoothed_poses(estimator, recording, causal, x_s, P_s)
 
 
+def run_recording_chunks(estimator: PoseEstimator, recording: Recording, chunk: int, *,
+                         progress: bool = False, identify: bool | None = None
+                         ) -> Iterator[EstimatedTrajectory]:
+    """The causal estimate of ``recording`` in pieces of ``chunk`` samples (see
+    :meth:`PoseEstimator.run_chunks`)."""
+    if not (isinstance(chunk, int) and chunk >= 1):
+        raise DataError(f"chunk: {chunk!r}; expected a number of samples >= 1")
+    recording, samples, faults = prepare_recording(estimator, recording, progress=progress,
+                                                   identify=identify)
+    bar = _progress(len(recording), progress)
+    try:
+        for start, out in causal_chunks(estimator, samples, chunk, bar=bar,
+                                        on_first=lambda: check_accel_units(estimator, recording)):
+            t = recording.t[start:start + len(out.flags)]
+            yield _trajectory(estimator, t, out, None if faults is None
+                              else faults.window(start, start + len(t)))
+    finally:
+        if bar is not None:
+            bar.close()
+
+
 def _tcp_poses(estimator: PoseEstimator, platform: np.ndarray) -> np.ndarray:
     """TCP XYZQUAT ``(N, 7)`` of platform XYZQUAT ``(N, 7)`` (NaN rows stay NaN)."""
     T_pc = estimator.hexapod.geometry.T_platform_tcp
@@ -168,14 +203,14 @@ def _tcp_poses(estimator: PoseEstimator, platform: np.ndarray) -> np.ndarray:
     return rt_to_xyzquat(R @ T_pc.rotation, p + R @ T_pc.translation)
 
 
-def _trajectory(estimator: PoseEstimator, recording: Recording, out: CausalArrays,
+def _trajectory(estimator: PoseEstimator, t: np.ndarray, out: CausalArrays,
                 faults: object) -> EstimatedTrajectory:
     """The causal trajectory of the pass's arrays (``NO_POSE`` rows NaN)."""
     no_pose = (out.flags & PoseFlag.NO_POSE) != 0
     poses = _tcp_poses(estimator, out.platform)
     poses[no_pose] = np.nan
     out.covariances[no_pose] = np.nan
-    return EstimatedTrajectory(recording.t, poses, out.covariances, out.platform, out.lengths,
+    return EstimatedTrajectory(t, poses, out.covariances, out.platform, out.lengths,
                                out.variances, out.nis, out.flags, faults=faults)
 
 
@@ -203,4 +238,5 @@ def _smoothed_poses(estimator: PoseEstimator, recording: Recording, causal: Esti
                                faults=causal.faults)
 
 
-__all__ = ["check_accel_units", "run_recording", "tcp_covariance"]
+__all__ = ["check_accel_units", "prepare_recording", "run_recording", "run_recording_chunks",
+           "tcp_covariance"]

@@ -5,7 +5,7 @@ and builds a :class:`~hexapod.pipeline.results.PoseEstimate`: right for a
 stream, but for a recording most of that is per-sample Python around a few µs
 of arithmetic. Here the same pass is split:
 
-1. :func:`recording_samples` checks and converts every sample at once, with
+1. :func:`hexapod.pipeline.edge.recording_samples` checks and converts every sample at once, with
    the flags :meth:`PoseEstimator.sample` would raise (units, saturation, time
    steps, gaps, warm-up, faults found by the pre-pass);
 2. runs of samples in the common case (filters started, no restart, every
@@ -24,17 +24,17 @@ the scan runs the streaming step's own compiled function on the same state.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from estimation.errors import DataError
-from hexapod.io.recording import Recording
 from hexapod.io.results import PoseFlag
 from hexapod.pipeline.bank import held_covariance_model
-from hexapod.pipeline.kernels.context import NEAR_SINGULAR_CONDITION, Sample
-from hexapod.pipeline.results import strut_flags, strut_flags_rows
+from hexapod.pipeline.edge import RecordingSamples
+from hexapod.pipeline.kernels.context import NEAR_SINGULAR_CONDITION
+from hexapod.pipeline.results import strut_flags
 
 if TYPE_CHECKING:
     from hexapod.pipeline.estimator import PoseEstimator
@@ -51,86 +51,6 @@ SCAN_CHUNK = 512
 #: round-off a converged recursion keeps making) holds it at once.
 HOLD_TOLERANCE = 1e-11
 HOLD_FLOOR = 1e-14
-
-
-@dataclass(frozen=True)
-class RecordingSamples:
-    """Every sample of a recording checked and converted, as :meth:`PoseEstimator.sample` does one.
-
-    ``t`` ``(N,)`` [s], ``encoders`` and ``accels`` ``(N, 6)`` [m, m/s²],
-    ``accel_ok`` and ``saturated`` ``(N, 6)``, ``restart`` ``(N,)`` (the first
-    sample and every gap), ``flags`` ``(N,)`` the bits decided before the
-    filters, ``step_keys`` ``(N,)`` each step's length in ns (the model cache key).
-    """
-
-    t: np.ndarray
-    encoders: np.ndarray
-    accels: np.ndarray
-    accel_ok: np.ndarray
-    saturated: np.ndarray
-    restart: np.ndarray
-    flags: np.ndarray
-    step_keys: np.ndarray
-
-    def sample(self, k: int) -> Sample:
-        """Sample ``k`` as the numpy step takes it."""
-        return Sample(float(self.t[k]), self.encoders[k], self.accels[k], self.accel_ok[k],
-                      self.saturated[k], bool(self.restart[k]), int(self.flags[k]))
-
-
-def _finite(name: str, values: np.ndarray, unit: str) -> None:
-    bad = ~np.isfinite(values)
-    if bad.any():
-        k, i = np.argwhere(bad)[0]
-        raise DataError(f"{name}[{i}] (leg {i + 1}): {values[k, i]} sample; expected finite {unit}")
-
-
-def recording_samples(estimator: PoseEstimator, recording: Recording,
-                      sensor_faulty: np.ndarray | None = None,
-                      accel_faulty: np.ndarray | None = None) -> RecordingSamples:
-    """The edge of every sample of ``recording`` (its encoders corrected already).
-
-    ``sensor_faulty`` and ``accel_faulty`` ``(N, 6)``: the pre-pass's faults
-    (``SENSOR_FAULT`` flags; an accelerometer left out).
-
-    Raises
-    ------
-    DataError
-        As :meth:`PoseEstimator.sample` would at the first bad sample.
-    """
-    settings, dt = estimator.settings, estimator.dt
-    t = np.asarray(recording.t, dtype=float)
-    if not np.isfinite(t).all():
-        raise DataError(f"t: {t[~np.isfinite(t)][0]!r}; expected a finite time in s")
-    _finite("encoders", recording.encoders, "m")
-    _finite("accels", recording.accels, settings.accel_units)
-    if recording.temperatures is not None:
-        _finite("temperatures", recording.temperatures, "degC")
-    steps = np.diff(t)
-    if (steps <= 0).any():
-        k = int(np.flatnonzero(steps <= 0)[0])
-        raise DataError(f"t: {float(t[k + 1])!r} s after {float(t[k])!r} s; expected a time "
-                        "after the last sample's (strictly increasing)")
-    accels, saturated = estimator.accelerations(recording.accels, recording.temperatures)
-    n = len(t)
-    flags = np.full(n, 0 if settings.identified else int(PoseFlag.NO_MODEL), dtype=np.int64)
-    restart = np.zeros(n, dtype=bool)
-    restart[0] = True
-    gap = steps > settings.max_gap_factor * dt
-    # (1e-6: the timestamps' own rounding, as written in a file)
-    irregular = gap | (np.abs(steps - dt) > (settings.dt_tolerance + 1e-6) * dt)
-    restart[1:] |= gap
-    flags[1:] |= np.where(irregular, int(PoseFlag.TIME_IRREGULAR), 0)
-    flags |= np.where(t - t[0] < settings.warmup_s, int(PoseFlag.WARMUP), 0)
-    accel_ok = ~saturated
-    if sensor_faulty is not None:
-        flags |= strut_flags_rows(sensor_faulty, PoseFlag.SENSOR_FAULT)
-    if accel_faulty is not None:
-        accel_ok &= ~accel_faulty
-    step_keys = np.zeros(n, dtype=np.int64)
-    step_keys[1:] = (steps * 1e9 + 0.5).astype(np.int64)
-    return RecordingSamples(t, np.asarray(recording.encoders, dtype=float), accels, accel_ok,
-                            saturated, restart, flags, step_keys)
 
 
 @dataclass
@@ -199,9 +119,10 @@ class _CausalPass:
     """One causal pass: the arrays it fills, the scans it uses, the covariance it may hold."""
 
     def __init__(self, estimator: PoseEstimator, samples: RecordingSamples, history: bool) -> None:
-        self.estimator, self.samples = estimator, samples
+        self.estimator, self.samples, self.history = estimator, samples, history
         n = len(samples.t)
-        self.out = CausalArrays.empty(n, estimator.context.n, history)
+        self.out = CausalArrays.empty(0, estimator.context.n, history)
+        self.base = 0
         self.table = _ModelTable()
         self.scan = estimator.batch_scan(history=history)
         full = estimator.settings.filter_mode == "full"
@@ -222,16 +143,20 @@ class _CausalPass:
         changed[2:] = np.diff(samples.step_keys[1:]) != 0
         self.next_change = _next_true(changed, strict=True)
 
-    def run(self, on_first: object, bar: object) -> None:
-        samples, estimator = self.samples, self.estimator
-        n = len(samples.t)
-        k = 0
-        while k < n:
+    def run(self, start: int, stop: int, on_first: object = None, bar: object = None
+            ) -> CausalArrays:
+        """Samples ``start:stop`` (after those before them), into fresh arrays of that size."""
+        estimator = self.estimator
+        self.out = CausalArrays.empty(stop - start, estimator.context.n, self.history)
+        self.base = start
+        k = start
+        while k < stop:
             state = estimator.state
             taken = 0
             if self.scan is not None and state.started and not self.blocked[k] \
                     and not state.mismatch.any():
-                end = min(k + SCAN_CHUNK, int(self.next_blocked[k]), int(self.next_change[k]))
+                end = min(k + SCAN_CHUNK, int(self.next_blocked[k]), int(self.next_change[k]),
+                          stop)
                 taken = self._scan_run(k, end)
             if taken == 0:
                 self._numpy_sample(k)
@@ -241,6 +166,7 @@ class _CausalPass:
             k += taken
             if bar is not None:
                 bar.update(taken)  # type: ignore[attr-defined]
+        return self.out
 
     def _numpy_sample(self, k: int) -> None:
         estimator, out = self.estimator, self.out
@@ -248,18 +174,19 @@ class _CausalPass:
         sample = self.samples.sample(k)
         est = estimator.step_sample(sample)
         state = estimator.state
-        out.platform[k] = state.pose
-        out.covariances[k] = est.covariance
-        out.lengths[k] = est.lengths
-        out.variances[k] = np.diagonal(est.length_covariance)
-        out.nis[k] = est.nis
-        out.flags[k] = est.flags
+        i = k - self.base
+        out.platform[i] = state.pose
+        out.covariances[i] = est.covariance
+        out.lengths[i] = est.lengths
+        out.variances[i] = np.diagonal(est.length_covariance)
+        out.nis[i] = est.nis
+        out.flags[i] = est.flags
         if out.history is not None:
             h = out.history
-            h["x_prior"][k], h["P_prior"][k] = state.x_prior, state.P_prior
-            h["x"][k], h["P"][k] = state.x, state.P
-            h["F_index"][k] = self.table.number(state.model)
-            h["breaks"][k] = (state.rejections > 0) | state.restarted | ~sample.accel_ok
+            h["x_prior"][i], h["P_prior"][i] = state.x_prior, state.P_prior
+            h["x"][i], h["P"][i] = state.x, state.P
+            h["F_index"][i] = self.table.number(state.model)
+            h["breaks"][i] = (state.rejections > 0) | state.restarted | ~sample.accel_ok
 
     def _scan_run(self, k: int, end: int) -> int:
         """Scan samples ``k:end`` (one step length); return how many were taken (0: none)."""
@@ -334,7 +261,10 @@ class _CausalPass:
 
     def _store(self, k: int, taken: int, rows: np.ndarray, fields: dict[str, tuple[int, int]],
                model: object, mismatch: bool) -> None:
-        out, stop, r = self.out, k + taken, rows[:taken]
+        out, r = self.out, rows[:taken]
+        flags = self.samples.flags[k:k + taken] | np.where(
+            r[:, fields["kappa"][0]] > NEAR_SINGULAR_CONDITION, int(PoseFlag.NEAR_SINGULAR), 0)
+        k, stop = k - self.base, k - self.base + taken
         state = self.estimator.state
         a, b = fields["pose"]
         out.platform[k:stop] = r[:, a:b]
@@ -346,9 +276,6 @@ class _CausalPass:
         out.variances[k:stop] = r[:, a:b].reshape(taken, 6, 6).diagonal(axis1=1, axis2=2)
         a, b = fields["nis"]
         out.nis[k:stop] = r[:, a:b]
-        a = fields["kappa"][0]
-        flags = self.samples.flags[k:stop] | np.where(r[:, a] > NEAR_SINGULAR_CONDITION,
-                                                      int(PoseFlag.NEAR_SINGULAR), 0)
         if mismatch:
             flags[-1] |= strut_flags(state.mismatch, PoseFlag.MODEL_MISMATCH)
         out.flags[k:stop] = flags
@@ -393,11 +320,25 @@ def causal_pass(estimator: PoseEstimator, samples: RecordingSamples, *, history:
     """
     estimator.reset()
     run = _CausalPass(estimator, samples, history)
-    run.run(on_first, bar)
+    out = run.run(0, len(samples.t), on_first, bar)
     m = estimator.context.n
     F = np.stack(run.table.F) if run.table.F else np.empty((0, 6, m, m))
-    return run.out, F
+    return out, F
 
 
-__all__ = ["HOLD_FLOOR", "HOLD_TOLERANCE", "SCAN_CHUNK", "CausalArrays", "RecordingSamples", "causal_pass",
-           "recording_samples"]
+def causal_chunks(estimator: PoseEstimator, samples: RecordingSamples, chunk: int, *,
+                  on_first: object = None, bar: object = None) -> Iterator[tuple[int, CausalArrays]]:
+    """:func:`causal_pass` (no history) ``chunk`` samples at a time: ``(start, arrays)`` pairs.
+
+    The same numbers as one pass (the state runs on between chunks); only a
+    chunk's arrays are held at a time.
+    """
+    estimator.reset()
+    run = _CausalPass(estimator, samples, history=False)
+    n = len(samples.t)
+    for start in range(0, n, chunk):
+        yield start, run.run(start, min(n, start + chunk), on_first if start == 0 else None, bar)
+
+
+__all__ = ["HOLD_FLOOR", "HOLD_TOLERANCE", "SCAN_CHUNK", "CausalArrays", "causal_chunks",
+           "causal_pass"]

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 import warnings
+from collections.abc import Iterator
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -312,6 +313,19 @@ class PoseEstimator:
         causal, smoothed = run_recording(self, recording, smooth=smooth, progress=progress,
                                          identify=identify)
         return smoothed if smoothed is not None else causal
+
+    def run_chunks(self, recording: Recording, chunk: int = 65536, *, progress: bool = False,
+                   identify: bool | None = None) -> Iterator[EstimatedTrajectory]:
+        """:meth:`run` (causal) in pieces of ``chunk`` samples, for outputs too long to hold.
+
+        The pieces carry the same numbers as one :meth:`run`; each is an
+        :class:`EstimatedTrajectory` of its samples only (its ``faults`` the
+        report's window), so a caller writing them out holds one piece at a
+        time (:func:`hexapod.pipeline.results.write_trajectory_chunks`).
+        """
+        from hexapod.pipeline.batch import run_recording_chunks
+
+        return run_recording_chunks(self, recording, chunk, progress=progress, identify=identify)
 
 
 __all__ = ["PoseEstimator"]

@@ -31,6 +31,27 @@ from kinematics.forward import ForwardSolver
 #: Shortest stretch of usable samples a strut is identified on [s].
 MIN_IDENTIFICATION_S = 2.0
 
+#: Longest stretch identified on [s]: a longer recording is identified on its
+#: most excited window of this length (the fit's cost grows with the samples,
+#: 0.6 s per second of recording; a minute holds thousands of periods of any mode).
+MAX_IDENTIFICATION_S = 60.0
+
+
+def excited_window(recording: Recording, seconds: float) -> slice:
+    """The ``seconds``-long window of ``recording`` whose struts accelerate most.
+
+    The energy of the encoders' second differences, summed over the struts:
+    where the motion excites the struts' modes most.
+    """
+    n = len(recording)
+    width = round(seconds / recording.dt)
+    if width >= n:
+        return slice(0, n)
+    d2 = np.diff(recording.encoders, n=2, axis=0)
+    energy = np.concatenate([[0.0], np.cumsum(np.sum(d2 * d2, axis=1))])
+    start = int(np.argmax(energy[width - 2:] - energy[:len(energy) - width + 2]))
+    return slice(start, start + width)
+
 if TYPE_CHECKING:
     from estimation.identification import StrutIdentification
     from hexapod.config import Config
@@ -83,7 +104,9 @@ def identify_machine(
     recording
         Encoders and accelerometers of a run that moves the struts (the more
         it excites their modes, the better: a slow, smooth path identifies
-        little, and then matters little either).
+        little, and then matters little either). Of a recording longer than
+        :data:`MAX_IDENTIFICATION_S`, its most excited window of that length
+        (:func:`excited_window`).
     settings
         The settings to start from (units, sensors; default ``EstimatorSettings()``);
         their strut models are replaced by the identified ones.
@@ -110,6 +133,13 @@ def identify_machine(
         before = prepass(hexapod, recording, settings, solver)
     # A faulty accelerometer's samples tell nothing of its strut.
     corrected = before.usable
+    window = excited_window(recording, MAX_IDENTIFICATION_S)
+    if window.stop - window.start < len(recording):
+        t_start = float(recording.t[window.start])
+        recording = replace(recording.slice(window.start, window.stop),
+                            source=f"{recording.source} (its most excited {MAX_IDENTIFICATION_S:g} "
+                                   f"s, from t = {t_start:.3f} s)")
+        corrected = corrected[window]
     # The fit counts in samples: the nominal time base (jitter of a few per cent
     # moves the encoder-derived acceleration by as much, inside the fit's noise).
     t = recording.t[0] + np.arange(len(recording)) * recording.dt
@@ -218,4 +248,5 @@ def settings_with_model(
     return settings.with_filters(given.filters, given.model_source)
 
 
-__all__ = ["MachineIdentification", "identify_machine", "model_metadata", "settings_with_model"]
+__all__ = ["MAX_IDENTIFICATION_S", "MachineIdentification", "excited_window", "identify_machine",
+           "model_metadata", "settings_with_model"]

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -167,5 +167,75 @@ def write_trajectory(path: str | os.PathLike[str], trajectory: EstimatedTrajecto
                          extra=extra)
 
 
-__all__ = ["STRUT_BITS", "EstimatedTrajectory", "PoseEstimate", "PoseFlag", "strut_flags", "strut_flags_rows",
-           "write_trajectory"]
+@dataclass(frozen=True)
+class WrittenTrajectory:
+    """What :func:`write_trajectory_chunks` wrote: the path, the rows, the flag counts."""
+
+    path: Path
+    rows: int
+    flagged: int
+    flag_counts: dict[str, int]
+
+
+def write_trajectory_chunks(path: str | os.PathLike[str], chunks: Iterable[EstimatedTrajectory],
+                            command: str | None, extra: Mapping[str, Any] | None = None
+                            ) -> WrittenTrajectory:
+    """:func:`write_trajectory` of the concatenated ``chunks``, holding one chunk at a time.
+
+    A ``.csv`` is written block by block (:class:`hexapod.io.table_writer.CsvTableWriter`,
+    the same bytes as the whole-table writer, all or nothing); an ``.npz`` cannot be
+    appended to, so its chunks are joined and written at the end.
+    """
+    from hexapod.io.results import (
+        COVARIANCE_COLUMNS,
+        RESULT_COLUMNS,
+        flag_legend,
+        result_columns,
+        result_units,
+    )
+    from hexapod.io.table_writer import CsvTableWriter
+
+    rows = flagged = 0
+    counts: dict[str, int] = {}
+
+    def counted(chunk: EstimatedTrajectory) -> EstimatedTrajectory:
+        nonlocal rows, flagged
+        rows += len(chunk)
+        flagged += int(np.count_nonzero(chunk.flags))
+        for name, n in chunk.flag_counts().items():
+            counts[name] = counts.get(name, 0) + n
+        return chunk
+
+    if Path(path).suffix.lower() != ".csv":
+        pieces = [counted(chunk) for chunk in chunks]
+        joined = EstimatedTrajectory(*(np.concatenate([getattr(p, name) for p in pieces])
+                                       for name in ("t", "poses", "covariances",
+                                                    "platform_poses", "lengths",
+                                                    "length_variances", "nis", "flags")))
+        written = write_trajectory(path, joined, command, extra)
+        return WrittenTrajectory(written, rows, flagged, counts)
+    from hexapod.io.metadata import make_metadata
+
+    names = [*RESULT_COLUMNS, *COVARIANCE_COLUMNS]
+    units = result_units()
+    metadata = make_metadata("results", {name: units[name] for name in names}, command=command,
+                             flags=flag_legend(), extra=extra)
+    with CsvTableWriter(path, names, metadata) as writer:
+        for chunk in chunks:
+            counted(chunk)
+            writer.write(result_columns(chunk.t, chunk.poses, None, chunk.lengths, chunk.flags,
+                                        chunk.covariances))
+    return WrittenTrajectory(Path(path), rows, flagged, counts)
+
+
+__all__ = [
+    "STRUT_BITS",
+    "EstimatedTrajectory",
+    "PoseEstimate",
+    "PoseFlag",
+    "WrittenTrajectory",
+    "strut_flags",
+    "strut_flags_rows",
+    "write_trajectory",
+    "write_trajectory_chunks",
+]

@@ -82,3 +82,27 @@ def test_bad_recording_exits_2_with_one_line(
 
     assert re.search(message, err)
     assert not out.exists()
+
+
+def test_estimate_without_a_reference_streams_the_run_to_the_file(
+        recording_csv: Path, tmp_path: Path) -> None:
+    # No reference, causal: written chunk by chunk, the numbers of PoseEstimator.run.
+    from hexapod.io.recording import Recording
+    from hexapod.model import Hexapod
+    from hexapod.pipeline import PoseEstimator
+    from hexapod.pipeline.results import write_trajectory
+
+    rec = read_recording(recording_csv)
+    bare = tmp_path / "bare.csv"
+    cols = {k: v for k, v in read_table(recording_csv).items() if not k.startswith("ref_")}
+    write_table_atomic(bare, cols)
+    out = tmp_path / "poses.csv"
+    assert main(["estimate", str(bare), "--out", str(out)]) == 0
+    got = read_results(out)
+    unreferenced = Recording(t=rec.t, encoders=rec.encoders, accels=rec.accels,
+                             temperatures=rec.temperatures, source=str(bare))
+    want = PoseEstimator(Hexapod.default()).run(unreferenced)
+    whole = write_trajectory(tmp_path / "whole.csv", want, None)
+    assert out.read_bytes() == whole.read_bytes()
+    assert len(got.t) == len(rec)
+    assert read_metadata(out)["extra"]["model_source"].startswith("identified")

@@ -10,7 +10,7 @@ from hexapod.io.results import PoseFlag
 from hexapod.model import Hexapod
 from hexapod.pipeline import EstimatorSettings, PoseEstimator
 from hexapod.pipeline import causal as causal_module
-from hexapod.pipeline.causal import recording_samples
+from hexapod.pipeline.edge import recording_samples
 from hexapod.twin.hexapod_twin import TwinRun
 from kinematics import se3_to_xyzquat
 from kinematics.forward import ForwardSolver
@@ -130,3 +130,18 @@ def test_batch_without_a_compiler_is_the_numpy_stream(hexapod: Hexapod, solver: 
     batch = est.run(rec)
     _assert_equal(batch, _stream(PoseEstimator(hexapod, settings, solver=solver,
                                                compiled_step=False), rec))
+
+
+def test_run_in_chunks_gives_the_numbers_of_one_run(hexapod: Hexapod, solver: ForwardSolver,
+                                                    short_run: TwinRun,
+                                                    told: EstimatorSettings) -> None:
+    rec = _troubled(short_run.recording, hexapod)
+    whole = PoseEstimator(hexapod, told, solver=solver).run(rec)
+    pieces = list(PoseEstimator(hexapod, told, solver=solver).run_chunks(rec, chunk=700))
+    assert [len(p) for p in pieces] == [700, 700, 700, len(rec) - 2100]
+    for name in ("t", "poses", "covariances", "platform_poses", "lengths", "length_variances",
+                 "nis", "flags"):
+        np.testing.assert_array_equal(np.concatenate([getattr(p, name) for p in pieces]),
+                                      getattr(whole, name), err_msg=name)
+    assert whole.faults is not None and pieces[1].faults is not None
+    np.testing.assert_array_equal(pieces[1].faults.bits, whole.faults.bits[:, 700:1400])

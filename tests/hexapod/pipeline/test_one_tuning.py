@@ -58,3 +58,18 @@ def test_identified_model_through_config_gives_the_same_honest_estimate(
     fit = accuracy(a.poses, short_run.recording.reference, a.covariances, skip=200)
     lo, hi = nees_interval(6, 1)
     assert lo <= fit.nees_mean <= hi
+
+
+def test_a_long_recording_is_identified_on_its_most_excited_window() -> None:
+    from hexapod.io.recording import Recording
+    from hexapod.pipeline.identify import excited_window
+
+    t = np.arange(100_000) * 1e-3
+    enc = np.full((len(t), 6), 1.1)
+    moving = (t >= 70.0) & (t < 80.0)
+    enc[moving] += 1e-3 * np.sin(2 * np.pi * 3.0 * t[moving])[:, None]
+    rec = Recording(t=t, encoders=enc, accels=np.zeros_like(enc), source="long")
+    window = excited_window(rec, 20.0)
+    assert window.stop - window.start == 20_000
+    assert window.start <= 70_000 and window.stop >= 80_000
+    assert excited_window(rec, 200.0) == slice(0, len(t))
