@@ -1,53 +1,50 @@
-"""Pose-estimator speed: one streaming step, batch throughput, memory over an hour at 1 kHz.
+"""Pose-estimator speed: one streaming step, the batch scan, and an hour at 1 kHz end to end.
 
-Run: ``python -m benchmarks.bench_pipeline [--steps 3600000] [--quick]`` (writes
-benchmarks/results/pipeline.json and pipeline.md). Sections:
+Run: ``python -m benchmarks.bench_pipeline [--hours 1.0] [--quick]`` (writes
+benchmarks/results/pipeline.json and pipeline.md). Sections, all in one run:
 
 1. ``PoseEstimator.step`` (six strut filters, coupling, warm-started FK, TCP
-   covariance): median and 99th percentile of single-step wall times over
-   a replayed recording, for the full (time-varying) and the steady-state
-   filter, each with the compiled step (the default,
-   :mod:`hexapod.pipeline.fast_step`) and with numpy only
-   (``compiled_step=False``). Goal (issue 5): median <= 50 µs.
-2. ``PoseEstimator.run``: samples per second, causal and with the smoother.
-3. Memory: ``--steps`` streaming steps (default 3.6 M: one hour at 1 kHz) of
-   the default estimator (full filter, compiled step) on the default
-   recording replayed in a loop (it starts and ends at home, at rest, so the
-   loop is seamless), with the process's resident memory read every 5 % of
-   the run and Python's traced allocations (tracemalloc) over the first
-   100 000 steps.
+   covariance): median and 99th percentile of single-step wall times over a
+   replayed recording, full and steady filter, compiled (the default) and
+   numpy only. Goal (issue 14): median <= 10 µs.
+2. Batch, on the circle recording (5.2 s) and on it looped to a minute: the
+   causal pass alone (the compiled scan; goal >= 100 000 samples/s), the
+   smoother alone, ``run`` causal and smoothed end to end (the sensor-fault
+   pre-pass included; goal smoothed >= 50 000 samples/s), and beside them the
+   streaming loop over ``step``. The model is given (the twin's true modes),
+   so nothing is identified.
+3. ``hexapod estimate`` of the circle recording looped to ``--hours`` hours at
+   1 kHz (written as a CSV first), in a fresh process: wall time, peak
+   resident memory (the child's ``ru_maxrss``), the input and output sizes.
+   Identification included (on the most excited minute); no reference, so the
+   estimate streams to its file chunk by chunk.
 """
 
 from __future__ import annotations
 
 import argparse
+import resource
+import subprocess
 import sys
+import tempfile
 import time
-import tracemalloc
 from pathlib import Path
 
 import numpy as np
 
 from benchmarks._results import write_results
 from hexapod import Hexapod
+from hexapod.io import write_recording
+from hexapod.io.recording import Recording
 from hexapod.pipeline import PoseEstimator
+from hexapod.pipeline.causal import causal_pass
+from hexapod.pipeline.edge import recording_samples
 from hexapod.twin.hexapod_twin import simulate_hexapod
 from hexapod.twin.randomised import told_settings
 from kinematics.forward import ForwardSolver
 
 
-def _rss_mb() -> float:
-    """Resident set size of this process [MB] (Linux /proc; NaN elsewhere)."""
-    try:
-        pages = int(Path("/proc/self/statm").read_text().split()[1])
-    except (OSError, IndexError, ValueError):
-        return float("nan")
-    import os
-
-    return pages * os.sysconf("SC_PAGE_SIZE") / 1e6
-
-
-def _step_times(estimator: PoseEstimator, rec, n: int) -> np.ndarray:  # type: ignore[no-untyped-def]
+def _step_times(estimator: PoseEstimator, rec: Recording, n: int) -> np.ndarray:
     dt = rec.dt  # a property (the median step): read once, outside the timed call
     estimator.set_dt(dt)
     times = np.empty(n)
@@ -61,12 +58,89 @@ def _step_times(estimator: PoseEstimator, rec, n: int) -> np.ndarray:  # type: i
     return times
 
 
+def looped(rec: Recording, samples: int) -> Recording:
+    """``rec`` (which starts and ends at rest at home) repeated to ``samples`` rows."""
+    pick = np.arange(samples) % len(rec)
+    return Recording(t=rec.t[0] + np.arange(samples) * rec.dt, encoders=rec.encoders[pick],
+                     accels=rec.accels[pick],
+                     temperatures=None if rec.temperatures is None else rec.temperatures[pick],
+                     source=f"{rec.source} looped")
+
+
+def _rate(n: int, fn) -> float:  # type: ignore[no-untyped-def]
+    start = time.perf_counter()
+    fn()
+    return n / (time.perf_counter() - start)
+
+
+def batch_figures(hexapod: Hexapod, solver: ForwardSolver, rec: Recording, tag: str,
+                  repeats: int) -> dict[str, float]:
+    """Samples per second of the batch stages on ``rec`` (best of ``repeats``: the machine is shared)."""
+    told = told_settings()
+    est = PoseEstimator(hexapod, told, solver=solver)
+    est.run(rec.slice(0, 2000))  # build and load the compiled code
+    n = len(rec)
+    est.set_dt(rec.dt)
+    samples = recording_samples(est, rec)
+    out: dict[str, float] = {}
+    out["scan"] = max(_rate(n, lambda: causal_pass(est, samples)) for _ in range(repeats))
+    history = []
+    out["scan_with_history"] = max(_rate(n, lambda: history.append(
+        causal_pass(est, samples, history=True))) for _ in range(repeats))
+    out["run_causal"] = max(_rate(n, lambda: est.run(rec)) for _ in range(repeats))
+    out["run_smoothed"] = max(_rate(n, lambda: est.run(rec, smooth=True)) for _ in range(repeats))
+    stream = PoseEstimator(hexapod, told, solver=solver)
+    stream.set_dt(rec.dt)
+    edge = recording_samples(stream, rec)
+
+    def loop() -> None:
+        stream.reset()
+        for k in range(n):
+            stream.step_sample(edge.sample(k))
+
+    out["streaming_loop"] = max(_rate(n, loop) for _ in range(min(repeats, 2)))
+    print(f"batch ({tag}, {n} samples): " + ", ".join(f"{k} {v:.0f}/s" for k, v in out.items()),
+          flush=True)
+    return out
+
+
+def end_to_end(rec: Recording, hours: float, folder: Path) -> dict[str, float]:
+    """``hexapod estimate`` of ``rec`` looped to ``hours`` h, in a child process."""
+    n = round(hours * 3.6e6)
+    long = looped(rec, n)
+    src = folder / "hour.csv"
+    start = time.perf_counter()
+    write_recording(src, long)
+    written_s = time.perf_counter() - start
+    del long
+    out = folder / "poses.csv"
+    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    start = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-m", "hexapod", "estimate", str(src), "--out",
+                           str(out)], capture_output=True, text=True, check=False)
+    wall = time.perf_counter() - start
+    peak_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    if proc.returncode != 0:
+        raise RuntimeError(f"hexapod estimate failed ({proc.returncode}): {proc.stderr[-2000:]}")
+    figures = {"samples": n, "hours": n / 3.6e6, "wall_s": wall, "samples_per_s": n / wall,
+               "peak_rss_mb": peak_kb / 1024.0, "rss_before_mb": before / 1024.0,
+               "input_mb": src.stat().st_size / 1e6, "output_mb": out.stat().st_size / 1e6,
+               "input_write_s": written_s,
+               "in_memory_inputs_mb": n * (1 + 6 + 6 + 6) * 8 / 1e6,
+               "in_memory_outputs_mb": n * (7 + 36 + 7 + 6 + 6 + 6 + 1) * 8 / 1e6}
+    print(f"end to end: {n} samples in {wall:.0f} s ({n / wall:.0f}/s), peak RSS "
+          f"{figures['peak_rss_mb']:.0f} MB; input {figures['input_mb']:.0f} MB, output "
+          f"{figures['output_mb']:.0f} MB", flush=True)
+    print(proc.stdout[-1500:], flush=True)
+    return figures
+
+
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=3_600_000, help="steps of the memory run")
+    parser.add_argument("--hours", type=float, default=1.0, help="length of the end-to-end run")
     parser.add_argument("--quick", action="store_true", help="small sizes (a smoke test)")
     args = parser.parse_args(argv)
-    steps = 20_000 if args.quick else args.steps
+    hours = 0.01 if args.quick else args.hours
     hexapod = Hexapod.default()
     solver = ForwardSolver.from_model(hexapod.model, home=hexapod.geometry.home_pose)
     rec = simulate_hexapod(hexapod, "circle", seed=0, solver=solver).recording
@@ -86,68 +160,45 @@ def main(argv: list[str]) -> int:
             print(f"step ({mode}{tag.replace('_', ', ')}): median {np.median(times):.1f} µs, "
                   f"p99 {np.percentile(times, 99):.1f} µs", flush=True)
 
-    est = PoseEstimator(hexapod, told, solver=solver)
-    start = time.perf_counter()
-    est.run(rec)
-    figures["run_causal_samples_per_s"] = len(rec) / (time.perf_counter() - start)
-    start = time.perf_counter()
-    est.run(rec, smooth=True)
-    figures["run_smoothed_samples_per_s"] = len(rec) / (time.perf_counter() - start)
-    print(f"run: {figures['run_causal_samples_per_s']:.0f} samples/s causal, "
-          f"{figures['run_smoothed_samples_per_s']:.0f} with the smoother", flush=True)
+    repeats = 1 if args.quick else 3
+    figures["batch_circle"] = batch_figures(hexapod, solver, rec, "circle", repeats)
+    minute = looped(rec, 6_000 if args.quick else 60_000)
+    figures["batch_minute"] = batch_figures(hexapod, solver, minute, "a minute", repeats)
+    with tempfile.TemporaryDirectory() as tmp:
+        figures["end_to_end"] = end_to_end(rec, hours, Path(tmp))
 
-    est = PoseEstimator(hexapod, told, solver=solver)
-    dt = rec.dt
-    est.set_dt(dt)
-    m = len(rec)
-    traced = min(100_000, steps // 2)
-    tracemalloc.start()
-    snapshots_traced = []
-    rss = []
-    every = max(steps // 20, 1)
-    start = time.perf_counter()
-    for k in range(steps):
-        j = k % m
-        est.step(k * dt, rec.encoders[j], rec.accels[j])
-        if k < traced and k % (traced // 10) == 0:
-            snapshots_traced.append((k, tracemalloc.get_traced_memory()[0] / 1e3))
-        if k == traced:
-            tracemalloc.stop()
-        if k % every == 0 or k == steps - 1:
-            rss.append((k, _rss_mb()))
-    elapsed = time.perf_counter() - start
-    rss_values = np.array([v for _, v in rss])
-    steady_part = rss_values[len(rss_values) // 4:]  # after start-up allocations
-    figures["memory"] = {
-        "steps": steps,
-        "simulated_hours_at_1khz": steps / 3.6e6,
-        "wall_s": elapsed,
-        "rss_mb": rss,
-        "rss_growth_mb_after_first_quarter": float(steady_part.max() - steady_part.min()),
-        "traced_kb_first_steps": snapshots_traced,
-    }
-    print(f"memory: {steps} steps in {elapsed:.0f} s; RSS {rss_values[0]:.1f} -> "
-          f"{rss_values[-1]:.1f} MB (growth after the first quarter "
-          f"{figures['memory']['rss_growth_mb_after_first_quarter']:.2f} MB)", flush=True)
+    def row(key: str, label: str, goal: str = "") -> str:
+        a, b = figures["batch_circle"][key], figures["batch_minute"][key]  # type: ignore[index]
+        return f"| {label} | {a:,.0f} | {b:,.0f} | {goal} |"
 
+    e = figures["end_to_end"]
     md = [
         "# Pose-estimator speed and memory", "",
-        "`python -m benchmarks.bench_pipeline` on the default machine and circle recording "
-        f"({len(rec)} samples); FK compiled: {solver.compiled}.", "",
-        "| figure | value | goal |", "|---|---|---|",
-        *(f"| step, {mode} filter{label}: median / p99 | "
-          f"{figures[f'step_{mode}{tag}_median_us']:.1f} / "
+        "`python -m benchmarks.bench_pipeline` on the default machine, one run "
+        f"({time.strftime('%Y-%m-%d')}); FK compiled: {solver.compiled}. Batch rates are the "
+        "best of three passes (the machine is shared), in samples per second.", "",
+        "| streaming step | median | p99 | goal |", "|---|---|---|---|",
+        *(f"| {mode} filter{label} | {figures[f'step_{mode}{tag}_median_us']:.1f} µs | "
           f"{figures[f'step_{mode}{tag}_p99_us']:.1f} µs | {goal} |"
           for mode in ("full", "steady")
-          for tag, label, goal in (("", " (compiled, default)", "≤ 50 µs"),
+          for tag, label, goal in (("", ", compiled (default)", "≤ 10 µs"),
                                    ("_numpy", ", numpy only", ""))),
-        f"| run, causal | {figures['run_causal_samples_per_s']:.0f} samples/s | |",
-        f"| run, with smoother | {figures['run_smoothed_samples_per_s']:.0f} samples/s | |",
-        f"| memory run (full filter, compiled) | {steps} steps ({steps / 3.6e6:.2f} h at 1 kHz), "
-        f"{elapsed:.0f} s | |",
-        f"| RSS first / last | {rss_values[0]:.1f} / {rss_values[-1]:.1f} MB | flat |",
-        f"| RSS growth after the first quarter | "
-        f"{figures['memory']['rss_growth_mb_after_first_quarter']:.2f} MB | ~0 |",
+        "",
+        f"| batch [samples/s] | circle ({len(rec)} samples) | circle looped to a minute | goal |",
+        "|---|---|---|---|",
+        row("scan", "causal pass (compiled scan)", "≥ 100 000"),
+        row("scan_with_history", "causal pass keeping the smoother's history"),
+        row("run_causal", "`run`, causal (fault pre-pass included)"),
+        row("run_smoothed", "`run`, smoothed (fault pre-pass included)", "≥ 50 000"),
+        row("streaming_loop", "streaming loop over `step_sample`"),
+        "",
+        f"`hexapod estimate` of the circle looped to {e['hours']:.2f} h at 1 kHz "  # type: ignore[index]
+        f"({e['samples']:,} samples, a {e['input_mb']:.0f} MB CSV; identification on its most "  # type: ignore[index]
+        f"excited minute; no reference, so the causal estimate streams to its file): "
+        f"**{e['wall_s']:.0f} s wall** ({e['samples_per_s']:,.0f} samples/s), "  # type: ignore[index]
+        f"**peak RSS {e['peak_rss_mb']:.0f} MB**, output {e['output_mb']:.0f} MB. Held in memory "  # type: ignore[index]
+        f"instead, the inputs alone are {e['in_memory_inputs_mb']:.0f} MB and the outputs "  # type: ignore[index]
+        f"{e['in_memory_outputs_mb']:.0f} MB.",  # type: ignore[index]
     ]
     write_results("pipeline", figures, "\n".join(md))
     print("\n".join(md))

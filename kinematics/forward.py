@@ -293,6 +293,31 @@ class ForwardSolver:
         return ForwardResult(pin.XYZQUATToSE3(x), iterations, residual, kappa)
 
     # -- batch ------------------------------------------------------------------
+    def track(self, lengths: np.ndarray, start: pin.SE3 | np.ndarray | None = None
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """FK of consecutive rows (a trajectory), each from the last: poses, ``J⁻¹``, ok.
+
+        ``lengths`` ``(N, 6)`` [m]; ``start`` the first row's guess (default
+        home). Returns XYZQUAT ``(N, 7)``, the inverse IK Jacobians
+        ``dξ/dL`` ``(N, 6, 6)`` (as :func:`kinematics.fk_jacobian`) and ``(N,)``
+        ok (failed rows NaN). Two compiled Newton steps a row
+        (:mod:`kinematics.forward_track`); the full solver where they do not converge.
+        """
+        from kinematics.forward_track import track
+
+        L = np.asarray(lengths, dtype=float)
+        if L.ndim != 2 or L.shape[1] != 6:
+            raise KinematicsError(f"lengths: shape {L.shape}; expected (N, 6) in m")
+        x0 = self.home if start is None else _as_xyzquat(start, "start")
+        return track(self, L, x0)
+
+    def _track_scan(self):  # type: ignore[no-untyped-def]
+        if not hasattr(self, "_track"):
+            from kinematics.forward_track import track_scan
+
+            self._track = track_scan(self.anchors, compile=self.compiled)
+        return self._track
+
     def solve_batch(
         self,
         lengths: np.ndarray,

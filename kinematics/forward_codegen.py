@@ -167,6 +167,32 @@ def newton_iterations(x0: ca.SX, L: ca.SX, anchors: ModelAnchors, n_steps: int
     return ca.vertcat(ell * x[0:3], x[3:7]), res_hist, J
 
 
+def householder_inverse(A: ca.SX) -> ca.SX:
+    """Inverse of a square SX matrix by Householder QR (backward stable, no pivoting needed)."""
+    n = A.shape[0]
+    Rm = [[A[i, j] for j in range(n)] for i in range(n)]
+    Qt = [[ca.SX(1.0 if i == j else 0.0) for j in range(n)] for i in range(n)]
+    for k in range(n - 1):
+        col = [Rm[i][k] for i in range(k, n)]
+        norm = ca.sqrt(sum((c * c for c in col), ca.SX(0)))
+        alpha = ca.if_else(col[0] >= 0, -norm, norm)
+        v = [col[0] - alpha, *col[1:]]
+        vv = sum((c * c for c in v), ca.SX(0))
+        beta = ca.if_else(vv > 0, 2 / vv, 0)
+        for M in (Rm, Qt):
+            for j in range(n):
+                s = beta * sum((v[i - k] * M[i][j] for i in range(k, n)), ca.SX(0))
+                for i in range(k, n):
+                    M[i][j] = M[i][j] - s * v[i - k]
+    # back substitution R X = Qᵀ
+    X = [[ca.SX(0)] * n for _ in range(n)]
+    for j in range(n):
+        for i in reversed(range(n)):
+            s = Qt[i][j] - sum((Rm[i][k] * X[k][j] for k in range(i + 1, n)), ca.SX(0))
+            X[i][j] = s / Rm[i][i]
+    return ca.vertcat(*[ca.horzcat(*row) for row in X])
+
+
 def pose_jump(x0: ca.SX, x: ca.SX) -> ca.SX:
     """Translation distance [model units] and rotation angle [rad] between two XYZQUAT poses."""
     cos_half = ca.fmin(1.0, ca.fabs(ca.dot(x0[3:7], x[3:7])))

@@ -109,7 +109,9 @@ def decide(thr: FaultThresholds, acc: np.ndarray, drop: np.ndarray, a_lp: np.nda
     # Noise only while still: a move drives the mode through the screw's lead
     # error and the backlash, broadband signal the data sheet knows nothing of.
     still = clean & (np.max(np.abs(e_lp), axis=-1) <= thr.motion_std_m_s2)
-    noisy = _noise_ratio(acc, thr.noise_psd, thr.dt) > thr.noise_ratio
+    noisy = np.zeros(still.shape, dtype=bool)
+    if still.any():  # (the periodogram only where the test judges: most of a run moves)
+        noisy[still] = _noise_ratio(acc[still], thr.noise_psd, thr.dt) > thr.noise_ratio
     out[..., 1] = np.where(still, noisy, -1)
     gain = np.mean(a_c * e_c, axis=-1) / np.where(moving, var, 1.0)
     flip = gain < -thr.sign_gain

@@ -1,9 +1,10 @@
 """Batch estimation of a whole recording: the causal pass and the segmented RTS smoother.
 
-The causal pass is the estimator's step sample by sample (so batch and
-streaming give the same numbers). The smoother runs the Rauch–Tung–Striebel
-recursion (:func:`estimation.filters.smoother.rts_smooth_arrays`) over the six
-strut filters' stored priors and posteriors, with each step's own transition,
+The causal pass is the estimator's step sample by sample, run by the compiled
+scan (:mod:`hexapod.pipeline.causal`; batch and streaming give the same
+numbers). The smoother runs the Rauch–Tung–Striebel recursion
+(:mod:`hexapod.pipeline.smoothing`) over the six strut filters' stored priors
+and posteriors, with each step's own transition,
 and never across a break: where a strut's filter restarted, its encoder was
 rejected, or its sensor failed, the strut's trajectory is split and each
 segment smoothed on its own (a smoother run backwards through a restart drags
@@ -21,7 +22,6 @@ import pinocchio as pin
 
 from estimation.errors import ConfigError, DataError
 from estimation.faults import FaultReport, SensorFault
-from estimation.filters.smoother import rts_smooth_arrays
 from estimation.sensors.units import STANDARD_GRAVITY
 from hexapod.io.recording import Recording
 from hexapod.io.results import PoseFlag
@@ -29,6 +29,7 @@ from hexapod.pipeline.causal import CausalArrays, causal_chunks, causal_pass
 from hexapod.pipeline.edge import RecordingSamples, recording_samples
 from hexapod.pipeline.prepass import ACCEL_FAULTS, encoder_steps, prepass
 from hexapod.pipeline.results import EstimatedTrajectory
+from hexapod.pipeline.smoothing import smooth_history
 from kinematics import ik_jacobian, rt_to_xyzquat, tcp_adjoint, xyzquat_to_rt
 from kinematics.covariance import linear_tcp_covariance
 
@@ -167,12 +168,12 @@ def run_recording(
     causal = _trajectory(estimator, recording.t, out, faults)
     if not smooth:
         return causal, None
-    h = out.history
-    assert h is not None
-    x_s, P_s = rts_smooth_arrays(*(np.moveaxis(h[name], 0, 1) for name in
-                                   ("x_prior", "P_prior", "x", "P")), F_table,
-                                 F_index=h["F_index"], breaks=h["breaks"].T)
-    return causal, _smoothed_poses(estimator, recording, causal, x_s, P_s)
+    assert out.history is not None
+    C_pos = estimator.context.model(estimator.dt).C[:, 0]
+    x_s, variances_s = smooth_history(out.history, F_table, C_pos)
+    del out  # the history (10 kB a sample) is not needed any more
+    lengths_s = np.einsum("ij,kij->ki", C_pos, x_s)
+    return causal, _smoothed_poses(estimator, recording, causal, lengths_s, variances_s)
 
 
 def run_recording_chunks(estimator: PoseEstimator, recording: Recording, chunk: int, *,
@@ -215,12 +216,9 @@ def _trajectory(estimator: PoseEstimator, t: np.ndarray, out: CausalArrays,
 
 
 def _smoothed_poses(estimator: PoseEstimator, recording: Recording, causal: EstimatedTrajectory,
-                    x_s: np.ndarray, P_s: np.ndarray) -> EstimatedTrajectory:
-    """FK and TCP covariance of the smoothed strut states ``(6, N, n)``, ``(6, N, n, n)``."""
+                    lengths_s: np.ndarray, variances_s: np.ndarray) -> EstimatedTrajectory:
+    """FK and TCP covariance of the smoothed strut-end lengths and variances ``(N, 6)``."""
     n = len(recording)
-    C_pos = estimator.context.model(estimator.dt).C[:, 0]
-    lengths_s = np.einsum("ij,ikj->ki", C_pos, x_s)
-    variances_s = np.einsum("ij,ikjl,il->ki", C_pos, P_s, C_pos)
     fk = estimator.solver.solve_batch(lengths_s, guess=causal.platform_poses)
     ok = fk.ok
     platform_s = np.where(ok[:, None], fk.poses, np.nan)

@@ -24,8 +24,9 @@ from hexapod.io.recording import Recording
 from hexapod.model import Hexapod
 from hexapod.pipeline.settings import EstimatorSettings
 from hexapod.pipeline.units import accelerations_si, saturation_limits
+from kinematics import strut_vectors, xyzquat_to_rt
 from kinematics.forward import ForwardSolver
-from kinematics.strut_motion import coupling_from_lengths
+from kinematics.strut_motion import anchor_skews, coupling_from_twist_inputs
 
 #: Fault bits after which a strut's accelerometer is not used.
 ACCEL_FAULTS = int(SensorFault.ACCEL_STUCK | SensorFault.ACCEL_SIGN_FLIP | SensorFault.ACCEL_SCALE
@@ -44,14 +45,19 @@ def coupling_from_encoders(hexapod: Hexapod, recording: Recording, solver: Forwa
     """
     g = hexapod.geometry
     encoders = median_filter(recording.encoders, size=(5, 1), mode="nearest")
-    fk = solver.solve_batch(encoders, guess=g.home_pose)
-    if not fk.ok.any():
+    poses, J_inv, ok = solver.track(encoders, g.home_pose)
+    if not ok.any():
         raise DataError(f"{recording.source}: forward kinematics of the encoder lengths fails "
                         "on every row; expected lengths of this machine in m")
-    good = np.flatnonzero(fk.ok)
+    good = np.flatnonzero(ok)
     nearest = good[np.clip(np.searchsorted(good, np.arange(len(recording))), 0, good.size - 1)]
+    poses, J_inv = poses[nearest], J_inv[nearest]
     rates = np.gradient(encoders, recording.t, axis=0)
-    return coupling_from_lengths(g.base_anchors, g.platform_anchors, fk.poses[nearest], rates)
+    R, _ = xyzquat_to_rt(poses)
+    s = strut_vectors(g.base_anchors, g.platform_anchors, poses)
+    L = np.linalg.norm(s, axis=-1)
+    return coupling_from_twist_inputs(R, L, s / L[..., None], J_inv,
+                                      anchor_skews(g.platform_anchors), rates)
 
 
 def corrected_accelerations(hexapod: Hexapod, recording: Recording, settings: EstimatorSettings,

@@ -40,7 +40,13 @@ import casadi as ca
 import numpy as np
 
 from kinematics import casadi_se3 as cse3
-from kinematics.forward_codegen import compile_function, newton_iterations, pose_jump, retract
+from kinematics.forward_codegen import (
+    compile_function,
+    householder_inverse,
+    newton_iterations,
+    pose_jump,
+    retract,
+)
 from kinematics.model_anchors import ModelAnchors
 from kinematics.strut_motion import GRAVITY_BASE
 
@@ -95,32 +101,6 @@ def step_layout(mode: str, n: int) -> StepLayout:
                        ("lengths", 6), ("rates", 6), ("length_cov", 36), ("nis", 6),
                        ("cov", 36), ("kappa", 1), ("ok", 1), ("y", 6 * m), ("S_diag", 6 * m)])
     return StepLayout(inputs, outputs, sum(size for _, size in state))
-
-
-def _inverse(A: ca.SX) -> ca.SX:
-    """Inverse of a square SX matrix by Householder QR (backward stable, no pivoting needed)."""
-    n = A.shape[0]
-    Rm = [[A[i, j] for j in range(n)] for i in range(n)]
-    Qt = [[ca.SX(1.0 if i == j else 0.0) for j in range(n)] for i in range(n)]
-    for k in range(n - 1):
-        col = [Rm[i][k] for i in range(k, n)]
-        norm = ca.sqrt(sum((c * c for c in col), ca.SX(0)))
-        alpha = ca.if_else(col[0] >= 0, -norm, norm)
-        v = [col[0] - alpha, *col[1:]]
-        vv = sum((c * c for c in v), ca.SX(0))
-        beta = ca.if_else(vv > 0, 2 / vv, 0)
-        for M in (Rm, Qt):
-            for j in range(n):
-                s = beta * sum((v[i - k] * M[i][j] for i in range(k, n)), ca.SX(0))
-                for i in range(k, n):
-                    M[i][j] = M[i][j] - s * v[i - k]
-    # back substitution R X = Qᵀ
-    X = [[ca.SX(0)] * n for _ in range(n)]
-    for j in range(n):
-        for i in reversed(range(n)):
-            s = Qt[i][j] - sum((Rm[i][k] * X[k][j] for k in range(i + 1, n)), ca.SX(0))
-            X[i][j] = s / Rm[i][i]
-    return ca.vertcat(*[ca.horzcat(*row) for row in X])
 
 
 def _mat(v: ca.SX, start: int, rows: int, cols: int) -> ca.SX:
@@ -303,7 +283,7 @@ def _pose_function(anchors: ModelAnchors) -> ca.Function:
     Ad = ca.SX.sym("Ad", 36)
     x_new, res, J_scaled = newton_iterations(retract(pose, twist_dt), L, anchors,
                                              STEP_NEWTON_STEPS)
-    J_scaled_inv = _inverse(J_scaled)
+    J_scaled_inv = householder_inverse(J_scaled)
     kappa = ca.sqrt(ca.sumsqr(J_scaled) * ca.sumsqr(J_scaled_inv))
     jump = pose_jump(pose, x_new)
     conds = [res[-1] <= limits[3], kappa <= limits[4], jump[0] <= limits[5],

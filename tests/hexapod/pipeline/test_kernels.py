@@ -22,6 +22,7 @@ from hexapod.pipeline.kernels import CompiledStep, step_function
 from hexapod.pipeline.kernels.step_function import step_layout
 from hexapod.twin.hexapod_twin import TwinRun, simulate_hexapod
 from kinematics.forward import ForwardSolver
+from kinematics.forward_codegen import householder_inverse
 
 #: The two paths differ only in the order of floating-point operations (C code
 #: against numpy/LAPACK): 1e-16 relative, amplified by the pose feedback of the
@@ -180,7 +181,7 @@ def test_no_compiler_falls_back_to_numpy(monkeypatch: pytest.MonkeyPatch, hexapo
 def test_householder_inverse_matches_lapack() -> None:
     rng = np.random.default_rng(7)
     A = ca.SX.sym("A", 6, 6)
-    inverse = ca.Function("inv", [A], [step_function._inverse(A)])
+    inverse = ca.Function("inv", [A], [householder_inverse(A)])
     for cond in (1.0, 1e2, 1e4, 1e6):
         U, _, Vt = np.linalg.svd(rng.normal(size=(6, 6)))
         M = U @ np.diag(np.geomspace(1.0, 1.0 / cond, 6)) @ Vt
