@@ -31,10 +31,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from hexapod.io.results import PoseFlag
-from hexapod.pipeline.bank import held_covariance_model
+from hexapod.pipeline.bank import BankModel, held_covariance_model
 from hexapod.pipeline.edge import RecordingSamples
 from hexapod.pipeline.kernels.context import NEAR_SINGULAR_CONDITION
 from hexapod.pipeline.results import strut_flags
+from hexapod.pipeline.state import EstimatorState
 
 if TYPE_CHECKING:
     from hexapod.pipeline.estimator import PoseEstimator
@@ -154,7 +155,7 @@ class _CausalPass:
             state = estimator.state
             taken = 0
             if self.scan is not None and state.started and not self.blocked[k] \
-                    and not state.mismatch.any():
+                    and not state.mismatch_any:
                 end = min(k + SCAN_CHUNK, int(self.next_blocked[k]), int(self.next_change[k]),
                           stop)
                 taken = self._scan_run(k, end)
@@ -230,9 +231,7 @@ class _CausalPass:
         if held is not None:
             state.x_prior = kernel.outputs[0].copy() if last_outputs else state.x_prior
         state.model = model
-        state.rejections[:] = 0
-        state.restarted[:] = False
-        state.used[:] = True
+        state.mark_common_case()
         state.t = float(samples.t[k + taken - 1])
         state.k += taken
         if held is None and self.held_scan is not None and taken == SCAN_CHUNK \
@@ -240,22 +239,21 @@ class _CausalPass:
             self._maybe_hold(model, start_state, kernel)
         return taken
 
-    def _judge(self, state: object, model: object, rows: np.ndarray,
+    def _judge(self, state: EstimatorState, model: BankModel, rows: np.ndarray,
                fields: dict[str, tuple[int, int]], taken: int) -> int:
         """The monitor's judgements within a scan, as the stream would make them: the row of
         the first that raised a mismatch (-1: none)."""
         monitor = self.estimator.monitor
-        if state.monitor is None:  # type: ignore[attr-defined]
+        if state.monitor is None:
             return -1
-        state.model = model  # type: ignore[attr-defined]
-        state.used[:] = True  # type: ignore[attr-defined]
-        state.rejections[:] = 0  # type: ignore[attr-defined]
+        state.model = model
+        state.mark_common_case()
         # rows j with (state.k + j + 1) % every == 0
-        first = (-(state.k + 1)) % monitor.every  # type: ignore[attr-defined]
+        first = (-(state.k + 1)) % monitor.every
         judged = np.arange(first, taken, monitor.every)
         a, b = fields["y"]
         c, d = fields["S_diag"]
-        stop = monitor.judge_run(state, rows[judged, a:b].reshape(-1, 6, 2),  # type: ignore[arg-type]
+        stop = monitor.judge_run(state, rows[judged, a:b].reshape(-1, 6, 2),
                                  rows[judged, c:d].reshape(-1, 6, 2))
         return int(judged[stop]) if stop < len(judged) else -1
 

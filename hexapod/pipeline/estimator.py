@@ -25,7 +25,12 @@ from hexapod.encoder_corrections import EncoderCorrections
 from hexapod.io.recording import Recording
 from hexapod.io.results import PoseFlag
 from hexapod.model import Hexapod
-from hexapod.pipeline.kernels.compiled_step import CompiledStep, build_compiled_step, compiled_step
+from hexapod.pipeline.kernels.compiled_step import (
+    CompiledStep,
+    build_compiled_step,
+    compiled_readings,
+    compiled_step,
+)
 from hexapod.pipeline.kernels.context import Sample, StepContext
 from hexapod.pipeline.kernels.numpy_step import numpy_step
 from hexapod.pipeline.kernels.scan import CompiledScan
@@ -39,6 +44,11 @@ from kinematics.forward import ForwardSolver
 if TYPE_CHECKING:
     from hexapod.config import Config
     from hexapod.pipeline.identify import MachineIdentification
+
+
+_SIX = (6,)
+_FLOAT = np.dtype(np.float64)
+_TIMES = (float, np.float64)
 
 
 def _vector(name: str, value: object, unit: str) -> np.ndarray:
@@ -159,6 +169,9 @@ class PoseEstimator:
         # when unavailable or not wanted.
         self._kernel: CompiledStep | bool | None = None if self.compiled_step else False
         self._scans: dict[tuple[bool, str | None], CompiledScan | None] = {}
+        self._fast: CompiledStep | None = None
+        # The longest step that does not restart the filters [s].
+        self._gap = self.settings.max_gap_factor * self.dt
         self.monitor = ModelMonitor(self.settings, self.dt)
         if keep is None:
             self.reset()
@@ -202,14 +215,21 @@ class PoseEstimator:
         acc_raw = _vector("accels", accels, self.settings.accel_units)
         temps = None if temperatures is None else _vector("temperatures", temperatures, "degC")
         acc, saturated = self.accelerations(acc_raw, temps)
+        state = self.state
+        if state.started and not t - state.t > 0:
+            raise DataError(f"t: {t!r} s after {state.t!r} s; expected a time after the "
+                            "last sample's (strictly increasing)")
+        restart, flags = self._time_flags(t)
+        return Sample(t, enc, acc, ~saturated, saturated, restart, flags, nut)
+
+    def _time_flags(self, t: float) -> tuple[bool, int]:
+        """``(restart, flags)`` of a sample at ``t`` [s] after the last: gap, irregular step,
+        warm-up, no model."""
         state, settings = self.state, self.settings
         flags = 0 if settings.identified else int(PoseFlag.NO_MODEL)
         restart = not state.started
         if state.started:
             step = t - state.t
-            if not step > 0:
-                raise DataError(f"t: {t!r} s after {state.t!r} s; expected a time after the "
-                                "last sample's (strictly increasing)")
             if step > settings.max_gap_factor * self.dt:
                 restart = True
                 flags |= PoseFlag.TIME_IRREGULAR
@@ -219,7 +239,7 @@ class PoseEstimator:
         t0 = t if not state.started else state.t0
         if t - t0 < settings.warmup_s:
             flags |= PoseFlag.WARMUP
-        return Sample(t, enc, acc, ~saturated, saturated, restart, flags, nut)
+        return restart, flags
 
     # ------------------------------------------------------------------ streaming
     def step(
@@ -249,6 +269,21 @@ class PoseEstimator:
             A non-finite time or reading (naming the leg), a wrong shape, or a
             time not after the last one. The state is unchanged then.
         """
+        fast = self._fast
+        state = self.state
+        if fast is not None and temperatures is None and state.k > 0 and not state.mismatch_any \
+                and type(encoders) is np.ndarray and type(accels) is np.ndarray \
+                and encoders.shape == _SIX and accels.shape == _SIX \
+                and encoders.dtype == _FLOAT and accels.dtype == _FLOAT \
+                and type(t) in _TIMES and 0.0 < t - state.t <= self._gap:
+            # The common case of a float64 stream in m/s²: straight into the compiled
+            # step, which checks the readings itself (finite, within range); where
+            # it declines, the checked path below takes the sample afresh.
+            out = compiled_readings(fast, self.context, state, t, encoders, accels,
+                                    self._time_flags(t)[1])
+            if out is not None:
+                self.state, estimate = out
+                return self.monitor.observe(self.state, estimate)
         sample = self.sample(t, encoders, accels, temperatures)
         if not self.settings.identified and not self._warned:
             self._warned = True
@@ -275,6 +310,10 @@ class PoseEstimator:
         """The compiled step (built at the first call that could use it), or None."""
         if self._kernel is None:
             self._kernel = build_compiled_step(self.context) or False
+            # The fast path of step(): readings already in SI units, nothing to correct.
+            if self._kernel and self.settings.accel_units == "m/s2" and not self._correct \
+                    and self.settings.identified:
+                self._fast = self._kernel
         return self._kernel or None
 
     # ------------------------------------------------------------------ batch

@@ -59,7 +59,7 @@ class ModelMonitor:
     def observe(self, state: EstimatorState, estimate: PoseEstimate) -> PoseEstimate:
         """Judge the step just taken (every :attr:`every` samples); return the estimate flagged."""
         self.judge(state, state.k)
-        if state.mismatch.any():
+        if state.mismatch_any:
             return replace(estimate, flags=estimate.flags | strut_flags(state.mismatch,
                                                                         PoseFlag.MODEL_MISMATCH))
         return estimate
@@ -99,6 +99,7 @@ class ModelMonitor:
                 self.settings.monitor, state.monitor, nis, np.where(state.used, y, np.nan),
                 S_nominal, encoder_gate_wanted=state.rejections > 0)
             state.mismatch, state.r_accel_factor = mismatch, factor
+            state.mismatch_any = bool(mismatch.any())
             state.encoder_gate = ~no_gate
 
 

@@ -47,8 +47,9 @@ class EstimatorState:
         The bank model of the last step (its ``dt``), or None before the start.
     r_accel_factor
         ``(6,)`` the consistency monitor's de-weighting of each accelerometer (1: none).
-    mismatch
-        ``(6,)`` True while the monitor finds a strut's model inconsistent with its data.
+    mismatch, mismatch_any
+        ``(6,)`` True while the monitor finds a strut's model inconsistent with
+        its data; and whether any is (what every step asks first).
     encoder_gate
         ``(6,)`` False where the encoder must not be gated out (a mismatch let
         the gate reject it several times in a row: the encoder is trusted).
@@ -64,6 +65,10 @@ class EstimatorState:
         first sample, or without compensation).
     epoch
         Counts the starts; a compiled kernel reloads its constants when it changes.
+    common_case
+        True when ``rejections``, ``restarted`` and ``used`` hold what a step in
+        the common case leaves (none, none, all): the compiled steps then need
+        not write them again.
     """
 
     n: int
@@ -82,6 +87,7 @@ class EstimatorState:
     model: BankModel | None = None
     r_accel_factor: np.ndarray = field(init=False)
     mismatch: np.ndarray = field(init=False)
+    mismatch_any: bool = False
     encoder_gate: np.ndarray = field(init=False)
     used: np.ndarray = field(init=False)
     innovations: np.ndarray = field(init=False)
@@ -89,6 +95,7 @@ class EstimatorState:
     monitor: object | None = None
     encoder_nut: np.ndarray | None = None
     epoch: int = 0
+    common_case: bool = False
 
     def __post_init__(self) -> None:
         n = self.n
@@ -108,6 +115,14 @@ class EstimatorState:
         self.used = np.ones((6, 2), dtype=bool)
         self.innovations = np.zeros((6, 2))
         self.innovation_variances = np.ones((6, 2))
+
+    def mark_common_case(self) -> None:
+        """No encoder rejected, no restart, both channels of every strut used."""
+        if not self.common_case:
+            self.rejections[:] = 0
+            self.restarted[:] = False
+            self.used[:] = True
+            self.common_case = True
 
     @property
     def started(self) -> bool:

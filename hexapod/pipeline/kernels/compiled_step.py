@@ -35,8 +35,9 @@ from hexapod.pipeline.state import EstimatorState
 #: make the :class:`StepPattern` with the nominal ones.
 PATTERN_PROBE_FACTOR = 1.37
 
-#: ``nis_dof`` of a step that used both channels of every strut.
+#: ``nis_dof`` of a step that used both channels of every strut (shared, read-only).
 _BOTH_CHANNELS = np.full(6, N_CHANNELS, dtype=np.int64)
+_BOTH_CHANNELS.setflags(write=False)
 
 
 class CompiledStep:
@@ -85,13 +86,25 @@ class CompiledStep:
         #: Views of the innovations ``(6, 2)`` and their variances ``(6, 2)``.
         self.innovations = (self.output("y").reshape(6, N_CHANNELS),
                             self.output("S_diag").reshape(6, N_CHANNELS))
-        self._loaded: tuple[int, BankModel, bytes] | None = None
+        self.kappa = self.output("kappa")
+        #: The contiguous outputs an estimate keeps: lengths, rates, Σ_L, NIS, Σ_tcp.
+        start, stop = self.layout.outputs["lengths"][0], self.layout.outputs["cov"][1]
+        assert [self.layout.outputs[k][0] - start for k in
+                ("lengths", "rates", "length_cov", "nis", "cov")] == [0, 6, 12, 48, 54]
+        self.block = slice(start, stop)
+        self._loaded: tuple[int, BankModel, bytes, np.ndarray] | None = None
         self._covered: set[BankModel] = set()
 
     def input(self, key: str) -> np.ndarray:
         """The view of ``u`` holding input field ``key``."""
         a, b = self.layout.inputs[key]
         return self.u[a:b]
+
+    @staticmethod
+    def estimate_views(block: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Lengths, rates, ``Σ_L`` ``(6, 6)``, NIS and ``Σ_tcp`` ``(6, 6)`` as views of ``block``."""
+        return (block[0:6], block[6:12], block[12:48].reshape(6, 6), block[48:54],
+                block[54:90].reshape(6, 6))
 
     def output(self, key: str) -> np.ndarray:
         """The view of ``y`` holding output field ``key``."""
@@ -104,10 +117,12 @@ class CompiledStep:
         False (nothing written) when ``model`` has a non-zero where the
         function was built with a structural zero.
         """
-        key = (state.epoch, model, state.r_accel_factor.tobytes())
-        if self._loaded is not None and self._loaded[0] == key[0] and self._loaded[1] is model \
-                and self._loaded[2] == key[2]:
+        loaded = self._loaded
+        factor = state.r_accel_factor
+        if loaded is not None and loaded[1] is model and loaded[0] == state.epoch and (
+                loaded[3] is factor or loaded[2] == factor.tobytes()):
             return True
+        key = (state.epoch, model, factor.tobytes(), factor)
         if model not in self._covered:
             if not self.pattern.covers(model):
                 return False
@@ -195,37 +210,56 @@ def compiled_step(kernel: CompiledStep, context: StepContext, state: EstimatorSt
 
     Returns None, with ``state`` untouched, where the numpy step must decide.
     """
-    if state.k == 0 or sample.restart or not sample.accel_ok.all() or state.mismatch.any():
+    if state.k == 0 or sample.restart or state.mismatch_any or not sample.accel_ok.all():
         return None
-    model = context.model(sample.t - state.t)
+    return compiled_readings(kernel, context, state, sample.t, sample.encoders, sample.accels,
+                             sample.flags)
+
+
+def compiled_readings(kernel: CompiledStep, context: StepContext, state: EstimatorState,
+                      t: float, encoders: np.ndarray, accels: np.ndarray, flags: int
+                      ) -> tuple[EstimatorState, PoseEstimate] | None:
+    """The compiled step of a started, consistent ``state`` on readings in SI units.
+
+    The checks the compiled function makes itself (finite readings, none at
+    its range, every gate passed, FK converged in the stroke) need not come
+    first: where one fails it returns None with ``state`` untouched, and the
+    caller takes the checked path. ``flags``: the bits decided at the edge.
+    """
+    model = context.model(t - state.t)
     if not kernel.load(context, state, model):
         return None
-    kernel.enc[:] = sample.encoders
-    kernel.acc[:] = sample.accels
-    kernel.acc_raw[:] = sample.accels
+    kernel.enc[:] = encoders
+    kernel.acc[:] = accels
+    kernel.acc_raw[:] = accels
     if not kernel(state):
         return None
-    x_prior, _, P_prior, _, L, rates, length_cov, nis, cov, _, _, kappa = kernel.outputs
+    return state, _take(kernel, context, state, model, t, flags)
+
+
+def _take(kernel: CompiledStep, context: StepContext, state: EstimatorState, model: BankModel,
+          t: float, flags: int) -> PoseEstimate:
+    """Make the evaluated step the state's; the estimate of it."""
+    x_prior, _, P_prior, _ = kernel.outputs[:4]
     state.model = model
-    state.x_prior = x_prior.copy()
+    # Views of the output buffer: valid until the next evaluation, which either
+    # replaces them (taken) or is followed by the numpy step, which does.
+    state.x_prior = x_prior
     if model.K is None:
-        state.P_prior = P_prior.copy()
+        state.P_prior = P_prior
     kernel.advance(state)
-    state.innovations, state.innovation_variances = (a.copy() for a in kernel.innovations)
-    state.rejections[:] = 0
-    state.restarted[:] = False
-    state.used[:] = True
-    state.t = sample.t
+    state.innovations, state.innovation_variances = kernel.innovations
+    state.mark_common_case()
+    state.t = t
     state.k += 1
-    flags = sample.flags
-    if kappa[0] > NEAR_SINGULAR_CONDITION:
+    if kernel.kappa[0] > NEAR_SINGULAR_CONDITION:
         flags |= PoseFlag.NEAR_SINGULAR
+    # One copy of the outputs the estimate keeps, and views of it.
+    L, rates, length_cov, nis, cov = kernel.estimate_views(kernel.y[kernel.block].copy())
     platform = pin.XYZQUATToSE3(state.pose)
-    estimate = PoseEstimate(t=sample.t, pose=platform * context.T_platform_tcp,
-                            covariance=cov.copy(), platform_pose=platform, lengths=L.copy(),
-                            length_covariance=length_cov.copy(), length_rates=rates.copy(),
-                            nis=nis.copy(), nis_dof=_BOTH_CHANNELS.copy(), flags=int(flags))
-    return state, estimate
+    return PoseEstimate(t=t, pose=platform * context.T_platform_tcp, covariance=cov,
+                        platform_pose=platform, lengths=L, length_covariance=length_cov,
+                        length_rates=rates, nis=nis, nis_dof=_BOTH_CHANNELS, flags=int(flags))
 
 
-__all__ = ["CompiledStep", "build_compiled_step", "compiled_step"]
+__all__ = ["CompiledStep", "build_compiled_step", "compiled_readings", "compiled_step"]

@@ -64,6 +64,7 @@ def start(context: StepContext, state: EstimatorState, sample: Sample) -> np.nda
     model = context.model(context.dt)
     state.epoch += 1
     state.model = model
+    state.common_case = False
     state.rejections[:] = 0
     if state.k > 0:
         state.x = restart_states(model, state.x, sample.encoders, np.full(6, True))
@@ -129,6 +130,7 @@ def numpy_step(context: StepContext, state: EstimatorState, sample: Sample
                          P0=context.P_restart, r_accel_factor=state.r_accel_factor,
                          encoder_gate=state.encoder_gate)
     state.x, state.P, state.rejections = result.x, result.P, result.rejections
+    state.common_case = False
     state.innovations, state.innovation_variances = result.y, result.S_diag
     state.restarted = np.full(6, True) if restart else result.resync
     state.used = result.use

@@ -145,3 +145,44 @@ def test_run_in_chunks_gives_the_numbers_of_one_run(hexapod: Hexapod, solver: Fo
                                       getattr(whole, name), err_msg=name)
     assert whole.faults is not None and pieces[1].faults is not None
     np.testing.assert_array_equal(pieces[1].faults.bits, whole.faults.bits[:, 700:1400])
+
+
+def test_the_fast_step_gives_the_batch_numbers_and_still_refuses_bad_input(
+        monkeypatch: pytest.MonkeyPatch, hexapod: Hexapod, solver: ForwardSolver,
+        short_run: TwinRun, told: EstimatorSettings) -> None:
+    # A float64 stream in m/s² without temperatures goes straight to the compiled step.
+    from estimation.errors import DataError
+    from hexapod.pipeline import estimator as estimator_module
+
+    rec = _troubled(short_run.recording, hexapod)
+    rec = Recording(t=rec.t, encoders=rec.encoders, accels=rec.accels, source="no temperatures")
+    settings = told.with_changes(faults=None, max_rejections=1)
+    batch = PoseEstimator(hexapod, settings, solver=solver).run(rec)
+    fast: list[bool] = []
+    original = estimator_module.compiled_readings
+
+    def counting(*args: object) -> object:
+        out = original(*args)  # type: ignore[arg-type]
+        fast.append(out is not None)
+        return out
+
+    monkeypatch.setattr(estimator_module, "compiled_readings", counting)
+    est = PoseEstimator(hexapod, settings, solver=solver)
+    est.set_dt(rec.dt)
+    steps = [est.step(float(rec.t[k]), rec.encoders[k], rec.accels[k]) for k in range(len(rec))]
+    assert sum(fast) > 0.8 * len(rec)
+    stream = {"poses": np.array([se3_to_xyzquat(e.pose) for e in steps]),
+              "covariances": np.array([e.covariance for e in steps]),
+              "lengths": np.array([e.lengths for e in steps]),
+              "variances": np.array([np.diag(e.length_covariance) for e in steps]),
+              "nis": np.array([e.nis for e in steps]), "flags": np.array([e.flags for e in steps])}
+    _assert_equal(batch, stream)
+    # Bad readings still get the checked path's errors, the state untouched.
+    k_before = est.state.k
+    bad = rec.encoders[0].copy()
+    bad[3] = np.nan
+    with pytest.raises(DataError, match=r"encoders\[3\] \(leg 4\)"):
+        est.step(float(rec.t[-1]) + rec.dt, bad, rec.accels[0])
+    with pytest.raises(DataError, match="strictly increasing"):
+        est.step(float(rec.t[-1]), rec.encoders[0], rec.accels[0])
+    assert est.state.k == k_before
