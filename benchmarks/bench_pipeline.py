@@ -23,7 +23,6 @@ benchmarks/results/pipeline.json and pipeline.md). Sections, all in one run:
 from __future__ import annotations
 
 import argparse
-import resource
 import subprocess
 import sys
 import tempfile
@@ -104,34 +103,48 @@ def batch_figures(hexapod: Hexapod, solver: ForwardSolver, rec: Recording, tag: 
     return out
 
 
-def end_to_end(rec: Recording, hours: float, folder: Path) -> dict[str, float]:
-    """``hexapod estimate`` of ``rec`` looped to ``hours`` h, in a child process."""
-    n = round(hours * 3.6e6)
-    long = looped(rec, n)
-    src = folder / "hour.csv"
+#: Runs ``hexapod`` and reports the process's own peak resident memory [kB] on stderr.
+_PEAK_RSS_RUNNER = """
+import resource, runpy, sys
+sys.argv = ["hexapod", *sys.argv[1:]]
+try:
+    runpy.run_module("hexapod", run_name="__main__")
+finally:
+    print("PEAK_RSS_KB", resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)
+"""
+
+
+def _estimate(src: Path, out: Path) -> tuple[float, float, str]:
+    """``hexapod estimate src --out out`` in a fresh process: wall [s], peak RSS [MB], stdout."""
     start = time.perf_counter()
-    write_recording(src, long)
-    written_s = time.perf_counter() - start
-    del long
-    out = folder / "poses.csv"
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    start = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "hexapod", "estimate", str(src), "--out",
-                           str(out)], capture_output=True, text=True, check=False)
+    proc = subprocess.run([sys.executable, "-c", _PEAK_RSS_RUNNER, "estimate", str(src),
+                           "--out", str(out)], capture_output=True, text=True, check=False)
     wall = time.perf_counter() - start
-    peak_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     if proc.returncode != 0:
         raise RuntimeError(f"hexapod estimate failed ({proc.returncode}): {proc.stderr[-2000:]}")
-    figures = {"samples": n, "hours": n / 3.6e6, "wall_s": wall, "samples_per_s": n / wall,
-               "peak_rss_mb": peak_kb / 1024.0, "rss_before_mb": before / 1024.0,
-               "input_mb": src.stat().st_size / 1e6, "output_mb": out.stat().st_size / 1e6,
-               "input_write_s": written_s,
+    peak = [line for line in proc.stderr.splitlines() if line.startswith("PEAK_RSS_KB")]
+    return wall, float(peak[-1].split()[1]) / 1024.0, proc.stdout
+
+
+def end_to_end(rec: Recording, hours: float, folder: Path) -> dict[str, float]:
+    """``hexapod estimate`` of ``rec`` looped to ``hours`` h, in fresh processes (CSV and npz out)."""
+    n = round(hours * 3.6e6)
+    src = folder / "hour.csv"
+    start = time.perf_counter()
+    write_recording(src, looped(rec, n))
+    figures = {"samples": n, "hours": n / 3.6e6, "input_write_s": time.perf_counter() - start,
+               "input_mb": src.stat().st_size / 1e6,
                "in_memory_inputs_mb": n * (1 + 6 + 6 + 6) * 8 / 1e6,
                "in_memory_outputs_mb": n * (7 + 36 + 7 + 6 + 6 + 6 + 1) * 8 / 1e6}
-    print(f"end to end: {n} samples in {wall:.0f} s ({n / wall:.0f}/s), peak RSS "
-          f"{figures['peak_rss_mb']:.0f} MB; input {figures['input_mb']:.0f} MB, output "
-          f"{figures['output_mb']:.0f} MB", flush=True)
-    print(proc.stdout[-1500:], flush=True)
+    for suffix in ("csv", "npz"):
+        out = folder / f"poses.{suffix}"
+        wall, peak, stdout = _estimate(src, out)
+        figures.update({f"{suffix}_wall_s": wall, f"{suffix}_samples_per_s": n / wall,
+                        f"{suffix}_peak_rss_mb": peak, f"{suffix}_output_mb": out.stat().st_size / 1e6})
+        print(f"end to end, {suffix} out: {n} samples in {wall:.0f} s ({n / wall:.0f}/s), "
+              f"peak RSS {peak:.0f} MB; output {out.stat().st_size / 1e6:.0f} MB", flush=True)
+        print(stdout[-600:], flush=True)
+        out.unlink()
     return figures
 
 
@@ -194,11 +207,15 @@ def main(argv: list[str]) -> int:
         "",
         f"`hexapod estimate` of the circle looped to {e['hours']:.2f} h at 1 kHz "  # type: ignore[index]
         f"({e['samples']:,} samples, a {e['input_mb']:.0f} MB CSV; identification on its most "  # type: ignore[index]
-        f"excited minute; no reference, so the causal estimate streams to its file): "
-        f"**{e['wall_s']:.0f} s wall** ({e['samples_per_s']:,.0f} samples/s), "  # type: ignore[index]
-        f"**peak RSS {e['peak_rss_mb']:.0f} MB**, output {e['output_mb']:.0f} MB. Held in memory "  # type: ignore[index]
-        f"instead, the inputs alone are {e['in_memory_inputs_mb']:.0f} MB and the outputs "  # type: ignore[index]
-        f"{e['in_memory_outputs_mb']:.0f} MB.",  # type: ignore[index]
+        "excited minute from a rest; no reference), each in a fresh process:", "",
+        "| output | wall | samples/s | peak RSS | output size |", "|---|---|---|---|---|",
+        *(f"| `.{x}` ({how}) | {e[f'{x}_wall_s']:.0f} s | {e[f'{x}_samples_per_s']:,.0f} | "  # type: ignore[index]
+          f"{e[f'{x}_peak_rss_mb']:.0f} MB | {e[f'{x}_output_mb']:.0f} MB |"  # type: ignore[index]
+          for x, how in (("csv", "written chunk by chunk: the output never in memory"),
+                         ("npz", "joined in memory, written at the end"))),
+        "",
+        f"For scale: the inputs held in memory are {e['in_memory_inputs_mb']:.0f} MB, the "  # type: ignore[index]
+        f"outputs {e['in_memory_outputs_mb']:.0f} MB.",  # type: ignore[index]
     ]
     write_results("pipeline", figures, "\n".join(md))
     print("\n".join(md))

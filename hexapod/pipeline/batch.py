@@ -170,7 +170,8 @@ def run_recording(
         return causal, None
     assert out.history is not None
     C_pos = estimator.context.model(estimator.dt).C[:, 0]
-    x_s, variances_s = smooth_history(out.history, F_table, C_pos)
+    assert out.covariance_history is not None
+    x_s, variances_s = smooth_history(out.history, out.covariance_history, F_table, C_pos)
     del out  # the history (10 kB a sample) is not needed any more
     lengths_s = np.einsum("ij,kij->ki", C_pos, x_s)
     return causal, _smoothed_poses(estimator, recording, causal, lengths_s, variances_s)

@@ -54,9 +54,47 @@ HOLD_TOLERANCE = 1e-11
 HOLD_FLOOR = 1e-14
 
 
+class CovarianceHistory:
+    """The filters' covariances of a pass, each distinct one stored once.
+
+    ``index`` ``(N,)`` maps a sample to its row of the ``P_prior`` and ``P``
+    tables ``(R, 6, n, n)``: where the pass held its covariance, every sample
+    of the stretch shares one row (an hour at 1 kHz would otherwise be 38 GB).
+    The tables grow by doubling; rows are written into them once.
+    """
+
+    def __init__(self, n: int, m: int) -> None:
+        self.index = np.zeros(n, dtype=np.int64)
+        self.rows = 0
+        capacity = max(1, min(n, 65536))
+        self._P_prior, self._P = np.empty((2, capacity, 6, m, m))
+
+    def add(self, P_prior: np.ndarray, P: np.ndarray) -> int:
+        """Append rows ``(k, 6, n, n)``; return the first one's index."""
+        first, k = self.rows, len(P)
+        if first + k > len(self._P):
+            capacity = max(2 * len(self._P), first + k)
+            for name in ("_P_prior", "_P"):
+                grown = np.empty((capacity, *self._P.shape[1:]))
+                grown[:first] = getattr(self, name)[:first]
+                setattr(self, name, grown)
+        self._P_prior[first:first + k] = P_prior
+        self._P[first:first + k] = P
+        self.rows += k
+        return first
+
+    def tables(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(P_prior, P)`` ``(R, 6, n, n)`` (views)."""
+        return self._P_prior[:self.rows], self._P[:self.rows]
+
+
 @dataclass
 class CausalArrays:
-    """What the causal pass writes per sample; the history only for the smoother."""
+    """What the causal pass writes per sample; the history only for the smoother.
+
+    ``history``: ``x_prior`` and ``x`` ``(N, 6, n)``, ``F_index`` ``(N,)``,
+    ``breaks`` ``(N, 6)``; ``covariances`` the :class:`CovarianceHistory`.
+    """
 
     platform: np.ndarray
     covariances: np.ndarray
@@ -65,17 +103,18 @@ class CausalArrays:
     nis: np.ndarray
     flags: np.ndarray
     history: dict[str, np.ndarray] | None = None
+    covariance_history: CovarianceHistory | None = None
 
     @classmethod
     def empty(cls, n: int, m: int, history: bool) -> CausalArrays:
         """Arrays for ``n`` samples of filters with ``m`` states."""
-        hist = None
+        hist = cov = None
         if history:
-            hist = {"x_prior": np.empty((n, 6, m)), "P_prior": np.empty((n, 6, m, m)),
-                    "x": np.empty((n, 6, m)), "P": np.empty((n, 6, m, m)),
+            hist = {"x_prior": np.empty((n, 6, m)), "x": np.empty((n, 6, m)),
                     "breaks": np.zeros((n, 6), dtype=bool), "F_index": np.zeros(n, np.int64)}
+            cov = CovarianceHistory(n, m)
         return cls(np.empty((n, 7)), np.empty((n, 6, 6)), np.empty((n, 6)), np.empty((n, 6)),
-                   np.empty((n, 6)), np.zeros(n, dtype=np.int64), hist)
+                   np.empty((n, 6)), np.zeros(n, dtype=np.int64), hist, cov)
 
 
 class _ModelTable:
@@ -114,6 +153,9 @@ class _Held:
     model: object
     epoch: int
     steady: object
+    #: Its row in the history's covariances (-1: not stored yet).
+    row: int = -1
+    history: object = None
 
 
 class _CausalPass:
@@ -184,8 +226,9 @@ class _CausalPass:
         out.flags[i] = est.flags
         if out.history is not None:
             h = out.history
-            h["x_prior"][i], h["P_prior"][i] = state.x_prior, state.P_prior
-            h["x"][i], h["P"][i] = state.x, state.P
+            h["x_prior"][i], h["x"][i] = state.x_prior, state.x
+            out.covariance_history.index[i] = out.covariance_history.add(  # type: ignore[union-attr]
+                state.P_prior[None], state.P[None])
             h["F_index"][i] = self.table.number(state.model)
             h["breaks"][i] = (state.rejections > 0) | state.restarted | ~sample.accel_ok
 
@@ -283,13 +326,16 @@ class _CausalPass:
         for name in ("x_prior", "x"):
             a, b = fields[name]
             h[name][k:stop] = r[:, a:b].reshape(taken, 6, m)
+        cov = out.covariance_history
+        assert cov is not None
         if self.held is None:
-            for name in ("P_prior", "P"):
-                a, b = fields[name]
-                h[name][k:stop] = r[:, a:b].reshape(taken, 6, m, m)
+            (a, b), (c, d) = fields["P_prior"], fields["P"]
+            first = cov.add(r[:, a:b].reshape(taken, 6, m, m), r[:, c:d].reshape(taken, 6, m, m))
+            cov.index[k:stop] = np.arange(first, first + taken)
         else:
-            h["P_prior"][k:stop] = state.P_prior
-            h["P"][k:stop] = state.P
+            if self.held.row < 0 or self.held.history is not cov:
+                self.held.row, self.held.history = cov.add(state.P_prior[None], state.P[None]), cov
+            cov.index[k:stop] = self.held.row
         h["F_index"][k:stop] = self.table.number(model)
 
     def _maybe_hold(self, model: object, start_state: np.ndarray, kernel: object) -> None:
@@ -338,5 +384,6 @@ def causal_chunks(estimator: PoseEstimator, samples: RecordingSamples, chunk: in
         yield start, run.run(start, min(n, start + chunk), on_first if start == 0 else None, bar)
 
 
-__all__ = ["HOLD_FLOOR", "HOLD_TOLERANCE", "SCAN_CHUNK", "CausalArrays", "causal_chunks",
+__all__ = ["HOLD_FLOOR", "HOLD_TOLERANCE", "SCAN_CHUNK", "CausalArrays", "CovarianceHistory",
+           "causal_chunks",
            "causal_pass"]

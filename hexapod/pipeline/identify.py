@@ -38,19 +38,34 @@ MAX_IDENTIFICATION_S = 60.0
 
 
 def excited_window(recording: Recording, seconds: float) -> slice:
-    """The ``seconds``-long window of ``recording`` whose struts accelerate most.
+    """The ``seconds``-long window of ``recording`` whose struts accelerate most, from a rest.
 
-    The energy of the encoders' second differences, summed over the struts:
-    where the motion excites the struts' modes most.
+    It starts where all six struts stand still for 0.2 s (identification
+    takes the accelerometers' bias and noise from that first rest), and among
+    such windows it holds the most energy of the encoders' second differences,
+    summed over the struts: where the motion excites the modes most. Without
+    such a rest, the first ``seconds``.
     """
+    from estimation.correction.rests import detect_rests, rest_intervals
+
     n = len(recording)
     width = round(seconds / recording.dt)
     if width >= n:
         return slice(0, n)
+    t = recording.t[0] + np.arange(n) * recording.dt
+    rest = np.ones(n, dtype=bool)
+    for i in range(6):
+        rest &= detect_rests(t, recording.encoders[:, i]).mask
+    starts = np.array([a for a, b in rest_intervals(rest) if (b - a) * recording.dt >= 0.2],
+                      dtype=np.int64)
+    starts = starts[starts + width <= n]
+    if starts.size == 0:
+        return slice(0, width)
     d2 = np.diff(recording.encoders, n=2, axis=0)
     energy = np.concatenate([[0.0], np.cumsum(np.sum(d2 * d2, axis=1))])
-    start = int(np.argmax(energy[width - 2:] - energy[:len(energy) - width + 2]))
+    start = int(starts[np.argmax(energy[starts + width - 2] - energy[starts])])
     return slice(start, start + width)
+
 
 if TYPE_CHECKING:
     from estimation.identification import StrutIdentification

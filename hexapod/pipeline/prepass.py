@@ -28,6 +28,9 @@ from kinematics import strut_vectors, xyzquat_to_rt
 from kinematics.forward import ForwardSolver
 from kinematics.strut_motion import anchor_skews, coupling_from_twist_inputs
 
+#: Rows of the pre-pass's kinematics computed at once (bounds its memory on long recordings).
+PREPASS_BLOCK = 65536
+
 #: Fault bits after which a strut's accelerometer is not used.
 ACCEL_FAULTS = int(SensorFault.ACCEL_STUCK | SensorFault.ACCEL_SIGN_FLIP | SensorFault.ACCEL_SCALE
                    | SensorFault.ACCEL_DROPOUT | SensorFault.ACCEL_NOISE)
@@ -45,19 +48,41 @@ def coupling_from_encoders(hexapod: Hexapod, recording: Recording, solver: Forwa
     """
     g = hexapod.geometry
     encoders = median_filter(recording.encoders, size=(5, 1), mode="nearest")
-    poses, J_inv, ok = solver.track(encoders, g.home_pose)
-    if not ok.any():
+    rates = np.gradient(encoders, recording.t, axis=0)
+    n = len(recording)
+    out = np.empty((n, 6))
+    skews = anchor_skews(g.platform_anchors)
+    start, last_good = g.home_pose, None
+    # In blocks: the pose, J⁻¹ and the strut kinematics of an hour's rows would be GBs.
+    for a in range(0, n, PREPASS_BLOCK):
+        b = min(n, a + PREPASS_BLOCK)
+        poses, J_inv, ok = solver.track(encoders[a:b], start)
+        if ok.any():
+            good = np.flatnonzero(ok)
+            start = poses[good[-1]]
+            last_good = (poses[good[-1]], J_inv[good[-1]])
+        elif last_good is None:
+            out[a:b] = np.nan  # filled from the first good block below
+            continue
+        else:
+            good = np.array([], dtype=np.int64)
+        if good.size:
+            nearest = good[np.clip(np.searchsorted(good, np.arange(b - a)), 0, good.size - 1)]
+            poses, J_inv = poses[nearest], J_inv[nearest]
+        else:
+            poses = np.broadcast_to(last_good[0], (b - a, 7))
+            J_inv = np.broadcast_to(last_good[1], (b - a, 6, 6))
+        R, _ = xyzquat_to_rt(poses)
+        s = strut_vectors(g.base_anchors, g.platform_anchors, poses)
+        L = np.linalg.norm(s, axis=-1)
+        out[a:b] = coupling_from_twist_inputs(R, L, s / L[..., None], J_inv, skews, rates[a:b])
+    if last_good is None:
         raise DataError(f"{recording.source}: forward kinematics of the encoder lengths fails "
                         "on every row; expected lengths of this machine in m")
-    good = np.flatnonzero(ok)
-    nearest = good[np.clip(np.searchsorted(good, np.arange(len(recording))), 0, good.size - 1)]
-    poses, J_inv = poses[nearest], J_inv[nearest]
-    rates = np.gradient(encoders, recording.t, axis=0)
-    R, _ = xyzquat_to_rt(poses)
-    s = strut_vectors(g.base_anchors, g.platform_anchors, poses)
-    L = np.linalg.norm(s, axis=-1)
-    return coupling_from_twist_inputs(R, L, s / L[..., None], J_inv,
-                                      anchor_skews(g.platform_anchors), rates)
+    missing = np.isnan(out[:, 0])
+    if missing.any():  # blocks before the first good pose take the first good row's coupling
+        out[missing] = out[np.argmax(~missing)]
+    return out
 
 
 def corrected_accelerations(hexapod: Hexapod, recording: Recording, settings: EstimatorSettings,
@@ -80,7 +105,10 @@ def sensor_faults(recording: Recording, corrected: np.ndarray, settings: Estimat
     t = recording.t[0] + np.arange(len(recording)) * recording.dt
     specs = settings.accelerometers
     encoders = settings.encoders
-    if all(s == specs[0] for s in specs) and all(e == encoders[0] for e in encoders):
+    # The six at once where their specs agree, unless that costs GBs of temporaries
+    # (the detectors keep a dozen arrays of the recording's size).
+    if all(s == specs[0] for s in specs) and all(e == encoders[0] for e in encoders) \
+            and len(recording) <= PREPASS_BLOCK * 8:
         return detect_faults(t, recording.encoders.T, corrected.T, accelerometer=specs[0],
                              encoder=encoders[0])
     reports = [detect_faults(t, recording.encoders[:, i], corrected[:, i],

@@ -220,11 +220,23 @@ def write_trajectory_chunks(path: str | os.PathLike[str], chunks: Iterable[Estim
     units = result_units()
     metadata = make_metadata("results", {name: units[name] for name in names}, command=command,
                              flags=flag_legend(), extra=extra)
-    with CsvTableWriter(path, names, metadata) as writer:
+    from concurrent.futures import ThreadPoolExecutor
+
+    # Text formatting is the long part of a long run's output: one chunk is written
+    # by a worker thread while the next is estimated (the compiled scan runs
+    # without the interpreter lock, so the two share the cores).
+    with CsvTableWriter(path, names, metadata) as writer, \
+            ThreadPoolExecutor(max_workers=1, thread_name_prefix="csv-writer") as pool:
+        pending = None
         for chunk in chunks:
             counted(chunk)
-            writer.write(result_columns(chunk.t, chunk.poses, None, chunk.lengths, chunk.flags,
-                                        chunk.covariances))
+            columns = result_columns(chunk.t, chunk.poses, None, chunk.lengths, chunk.flags,
+                                     chunk.covariances)
+            if pending is not None:
+                pending.result()  # (raises the writer's error, if any)
+            pending = pool.submit(writer.write, columns)
+        if pending is not None:
+            pending.result()
     return WrittenTrajectory(Path(path), rows, flagged, counts)
 
 

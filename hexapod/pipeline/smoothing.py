@@ -9,8 +9,8 @@ pass's stored history (``(N, 6, n)`` and ``(N, 6, n, n)``, sample-major, as
 * the gain ``C = P Fᵀ P⁻⁻¹`` from a Cholesky factor of the prediction scaled
   to unit diagonal (it spans 1e-14 m² to 1e-2 (m/s²)²), as the reference
   scales it before inverting;
-* where the causal pass held its covariance, consecutive samples have the
-  same ``P``, ``P⁻`` and ``F`` bit for bit: the gain is kept, and once the
+* where the causal pass held its covariance, consecutive samples share one
+  stored ``P``, ``P⁻`` and ``F``: the gain is kept, and once the
   smoothed covariance then stops moving (a change below ``tolerance`` of its
   diagonal's scale) it is held too, so such stretches cost the state update only;
 * a break (restart, rejected encoder, unusable accelerometer) starts a new
@@ -31,6 +31,7 @@ import warnings
 import numpy as np
 
 from estimation.filters.smoother import rts_smooth_arrays
+from hexapod.pipeline.causal import CovarianceHistory
 from kinematics.forward_codegen import compile_library
 
 #: Change of the smoothed covariance (relative to its diagonal's scale) under
@@ -98,10 +99,12 @@ static int gain(const double* P, const double* F, const double* Pp, double* C,
 }
 
 /* Returns 0, or 1 where a prediction is not positive definite (the caller falls back). */
+/* P_prior, P: tables (R, S, n, n); sample k's rows are P_index[k]. */
 int SYMBOL(long long N, long long S, long long n, const double* x_prior,
-                const double* P_prior, const double* x, const double* P, const double* F_table,
-                const long long* F_index, const unsigned char* breaks, const double* c0,
-                double tolerance, double* xs, double* var, long long* gains_made) {
+                const double* P_prior, const double* x, const double* P, const long long* P_index,
+                const double* F_table, const long long* F_index, const unsigned char* breaks,
+                const double* c0, double tolerance, double* xs, double* var,
+                long long* gains_made) {
     long long k, s;
     int i, j, l;
     size_t nn = (size_t) (n * n), sn = (size_t) (S * n), snn = (size_t) (S * n * n);
@@ -115,12 +118,12 @@ int SYMBOL(long long N, long long S, long long n, const double* x_prior,
     int status = 0;
     *gains_made = 0;
     memcpy(xs + (N - 1) * sn, x + (N - 1) * sn, sizeof(double) * sn);
-    memcpy(Ps_next, P + (N - 1) * snn, sizeof(double) * snn);
+    memcpy(Ps_next, P + P_index[N - 1] * snn, sizeof(double) * snn);
     for (k = N - 1; k >= 0 && status == 0; --k) {
         if (k < N - 1) {
             for (s = 0; s < S; ++s) {
-                const double* Pk = P + k * snn + s * nn;
-                const double* Pp = P_prior + (k + 1) * snn + s * nn;
+                const double* Pk = P + P_index[k] * snn + s * nn;
+                const double* Pp = P_prior + P_index[k + 1] * snn + s * nn;
                 double* Cs = C + s * nn;
                 double* Pn = Ps_next + s * nn;
                 double* Pc = Ps_cur + s * nn;
@@ -130,10 +133,10 @@ int SYMBOL(long long N, long long S, long long n, const double* x_prior,
                     valid[s] = held[s] = 0;
                     continue;
                 }
+                /* the gain of k+1 had the same inputs: one held covariance row, one F */
                 int same = valid[s] && k + 2 < N && F_index[k + 1] == F_index[k + 2]
-                    && !breaks[(k + 2) * S + s]
-                    && memcmp(Pk, P + (k + 1) * snn + s * nn, sizeof(double) * nn) == 0
-                    && memcmp(Pp, P_prior + (k + 2) * snn + s * nn, sizeof(double) * nn) == 0;
+                    && !breaks[(k + 2) * S + s] && P_index[k] == P_index[k + 1]
+                    && P_index[k + 1] == P_index[k + 2];
                 if (!same) {
                     const double* Fk = F_table + F_index[k + 1] * snn + s * nn;
                     if (gain(Pk, Fk, Pp, Cs, M, A, Z, dd)) { status = 1; break; }
@@ -216,22 +219,24 @@ def _symbol(n: int) -> object | None:
             function = getattr(ctypes.CDLL(str(lib)), name)
             real, long_ = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_longlong)
             function.restype = ctypes.c_int
-            function.argtypes = [ctypes.c_longlong] * 3 + [real] * 5 + [
-                long_, ctypes.POINTER(ctypes.c_ubyte), real, ctypes.c_double, real, real, long_]
+            function.argtypes = [ctypes.c_longlong] * 3 + [real] * 4 + [long_, real, long_,
+                ctypes.POINTER(ctypes.c_ubyte), real, ctypes.c_double, real, real, long_]
         _SYMBOLS[n] = function
     return _SYMBOLS[n]
 
 
-def smooth_history(history: dict[str, np.ndarray], F_table: np.ndarray, c0: np.ndarray
-                   ) -> tuple[np.ndarray, np.ndarray]:
+def smooth_history(history: dict[str, np.ndarray], covariances: CovarianceHistory,
+                   F_table: np.ndarray, c0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Smoothed states ``(N, 6, n)`` and strut-end length variances ``(N, 6)`` [m²].
 
-    ``history``: the causal pass's ``x_prior``, ``P_prior``, ``x``, ``P``
-    (sample-major), ``F_index`` ``(N,)`` and ``breaks`` ``(N, 6)``;
-    ``F_table`` ``(K, 6, n, n)``; ``c0`` ``(6, n)`` the length rows.
+    ``history``: the causal pass's ``x_prior``, ``x`` (sample-major),
+    ``F_index`` ``(N,)`` and ``breaks`` ``(N, 6)``; ``covariances`` its
+    :class:`~hexapod.pipeline.causal.CovarianceHistory`; ``F_table``
+    ``(K, 6, n, n)``; ``c0`` ``(6, n)`` the length rows.
     """
-    x_prior, P_prior, x, P = (np.ascontiguousarray(history[k], dtype=float)
-                              for k in ("x_prior", "P_prior", "x", "P"))
+    x_prior, x = (np.ascontiguousarray(history[k], dtype=float) for k in ("x_prior", "x"))
+    P_prior, P = covariances.tables()
+    P_index = np.ascontiguousarray(covariances.index, dtype=np.int64)
     N, S, n = x.shape
     F_index = np.ascontiguousarray(history["F_index"], dtype=np.int64)
     breaks = np.ascontiguousarray(history["breaks"], dtype=np.uint8)
@@ -246,7 +251,8 @@ def smooth_history(history: dict[str, np.ndarray], F_table: np.ndarray, c0: np.n
         def ptr(a: np.ndarray, kind: type = ctypes.c_double):  # type: ignore[no-untyped-def]
             return a.ctypes.data_as(ctypes.POINTER(kind))
 
-        status = function(N, S, n, ptr(x_prior), ptr(P_prior), ptr(x), ptr(P), ptr(F),  # type: ignore[operator]
+        status = function(N, S, n, ptr(x_prior), ptr(P_prior), ptr(x), ptr(P),  # type: ignore[operator]
+                          ptr(P_index, ctypes.c_longlong), ptr(F),
                           ptr(F_index, ctypes.c_longlong), ptr(breaks, ctypes.c_ubyte), ptr(c0),
                           SMOOTHED_HOLD_TOLERANCE, ptr(xs), ptr(var), ctypes.byref(made))
         if status == 0:
@@ -254,6 +260,7 @@ def smooth_history(history: dict[str, np.ndarray], F_table: np.ndarray, c0: np.n
         if status == 2:
             raise MemoryError("the smoother could not allocate its work space")
     # The reference recursion (strut-major), e.g. for a prediction that is not positive definite.
+    P_prior, P = P_prior[P_index], P[P_index]
     x_s, P_s = rts_smooth_arrays(*(np.moveaxis(a, 0, 1) for a in (x_prior, P_prior, x, P)),
                                  F_table, F_index=F_index, breaks=breaks.T.astype(bool))
     return np.moveaxis(x_s, 0, 1), np.einsum("ij,ikjl,il->ki", c0, P_s, c0)

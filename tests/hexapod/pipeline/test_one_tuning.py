@@ -64,12 +64,15 @@ def test_a_long_recording_is_identified_on_its_most_excited_window() -> None:
     from hexapod.io.recording import Recording
     from hexapod.pipeline.identify import excited_window
 
+    # Gentle moves all along, a fast one at 70-80 s: the window holds the fast one
+    # and starts at the rest before it (identification takes the bias from it).
     t = np.arange(100_000) * 1e-3
     enc = np.full((len(t), 6), 1.1)
-    moving = (t >= 70.0) & (t < 80.0)
-    enc[moving] += 1e-3 * np.sin(2 * np.pi * 3.0 * t[moving])[:, None]
+    for a, b, amplitude, hz in ((5.0, 60.0, 2e-3, 0.5), (70.0, 80.0, 1e-3, 3.0)):
+        moving = (t >= a) & (t < b)
+        enc[moving] += amplitude * np.sin(2 * np.pi * hz * (t[moving] - a))[:, None]
     rec = Recording(t=t, encoders=enc, accels=np.zeros_like(enc), source="long")
     window = excited_window(rec, 20.0)
     assert window.stop - window.start == 20_000
-    assert window.start <= 70_000 and window.stop >= 80_000
+    assert 60_000 <= window.start <= 70_000 and window.stop >= 80_000
     assert excited_window(rec, 200.0) == slice(0, len(t))

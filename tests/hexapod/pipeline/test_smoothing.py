@@ -24,15 +24,15 @@ def _history(hexapod: Hexapod, solver: ForwardSolver, rec: Recording,
     est = PoseEstimator(hexapod, settings, solver=solver)
     est.set_dt(rec.dt)
     out, F = causal_pass(est, recording_samples(est, rec), history=True)
-    return out.history, F, est.context.model(est.dt).C[:, 0]
+    return (out.history, out.covariance_history), F, est.context.model(est.dt).C[:, 0]
 
 
 def _reference(history, F, c0):  # type: ignore[no-untyped-def]
-    symbols, n = smoothing_module._SYMBOLS, history["x"].shape[-1]
+    symbols, n = smoothing_module._SYMBOLS, history[0]["x"].shape[-1]
     saved = symbols.get(n, "absent")
     symbols[n] = None  # no compiler: the numpy recursion
     try:
-        return smoothing_module.smooth_history(history, F, c0)
+        return smoothing_module.smooth_history(*history, F, c0)
     finally:
         if saved == "absent":
             del symbols[n]
@@ -50,15 +50,15 @@ def test_compiled_smoother_equals_the_reference_across_breaks(
     t[1200:] += 0.03  # a gap: every strut restarts
     rec = Recording(t=t, encoders=enc, accels=rec.accels, temperatures=rec.temperatures)
     history, F, c0 = _history(hexapod, solver, rec, told.with_changes(max_rejections=1))
-    assert history["breaks"][1200].all() and history["breaks"][1500, 2]
-    assert smoothing_module._symbol(history["x"].shape[-1]) is not None
-    xs, var = smoothing_module.smooth_history(history, F, c0)
+    assert history[0]["breaks"][1200].all() and history[0]["breaks"][1500, 2]
+    assert smoothing_module._symbol(history[0]["x"].shape[-1]) is not None
+    xs, var = smoothing_module.smooth_history(*history, F, c0)
     xs_ref, var_ref = _reference(history, F, c0)
     scale = np.abs(xs_ref).max(axis=0, keepdims=True) + 1e-300
     np.testing.assert_allclose(xs / scale, xs_ref / scale, rtol=0, atol=RTOL)
     np.testing.assert_allclose(var, var_ref, rtol=RTOL)
     # a break: the sample before it keeps its filtered state
-    np.testing.assert_array_equal(xs[1199], history["x"][1199])
+    np.testing.assert_array_equal(xs[1199], history[0]["x"][1199])
 
 
 def test_held_stretches_smooth_as_the_reference(hexapod: Hexapod, solver: ForwardSolver,
@@ -70,9 +70,10 @@ def test_held_stretches_smooth_as_the_reference(hexapod: Hexapod, solver: Forwar
     long = Recording(t=np.arange(laps * n) * rec.dt, encoders=np.tile(rec.encoders, (laps, 1)),
                      accels=np.tile(rec.accels, (laps, 1)))
     history, F, c0 = _history(hexapod, solver, long, told.with_changes(faults=None))
-    held = (np.diff(history["P"], axis=0) == 0).all(axis=(1, 2, 3))
+    held = np.diff(history[1].index) == 0  # one stored covariance for a held stretch
     assert held.mean() > 0.2
-    xs, var = smoothing_module.smooth_history(history, F, c0)
+    assert len(history[1].tables()[1]) < 0.8 * len(long)
+    xs, var = smoothing_module.smooth_history(*history, F, c0)
     xs_ref, var_ref = _reference(history, F, c0)
     scale = np.abs(xs_ref).max(axis=0, keepdims=True) + 1e-300
     np.testing.assert_allclose(xs / scale, xs_ref / scale, rtol=0, atol=RTOL)
