@@ -69,19 +69,28 @@ class CovarianceHistory:
         capacity = max(1, min(n, 65536))
         self._P_prior, self._P = np.empty((2, capacity, 6, m, m))
 
-    def add(self, P_prior: np.ndarray, P: np.ndarray) -> int:
-        """Append rows ``(k, 6, n, n)``; return the first one's index."""
-        first, k = self.rows, len(P)
+    def reserve(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """The next ``k`` rows of ``(P_prior, P)`` to write into (appended by :meth:`commit`)."""
+        first = self.rows
         if first + k > len(self._P):
             capacity = max(2 * len(self._P), first + k)
             for name in ("_P_prior", "_P"):
                 grown = np.empty((capacity, *self._P.shape[1:]))
                 grown[:first] = getattr(self, name)[:first]
                 setattr(self, name, grown)
-        self._P_prior[first:first + k] = P_prior
-        self._P[first:first + k] = P
+        return self._P_prior[first:first + k], self._P[first:first + k]
+
+    def commit(self, k: int) -> int:
+        """Append the ``k`` rows written into :meth:`reserve`'s; return the first one's index."""
+        first = self.rows
         self.rows += k
         return first
+
+    def add(self, P_prior: np.ndarray, P: np.ndarray) -> int:
+        """Append rows ``(k, 6, n, n)``; return the first one's index."""
+        dst_prior, dst = self.reserve(len(P))
+        dst_prior[...], dst[...] = P_prior, P
+        return self.commit(len(P))
 
     def tables(self) -> tuple[np.ndarray, np.ndarray]:
         """``(P_prior, P)`` ``(R, 6, n, n)`` (views)."""
@@ -177,6 +186,7 @@ class _CausalPass:
         self.rows = {id(scan): np.empty((SCAN_CHUNK, scan.width))
                      for scan in (self.scan, self.held_scan) if scan is not None}
         self.readings = np.empty((SCAN_CHUNK, 18))
+        self._empty = np.empty(0)
         # Where the scan may not run: a restart or an unusable accelerometer.
         blocked = samples.restart | ~samples.accel_ok.all(axis=1)
         self.blocked = blocked
@@ -252,7 +262,8 @@ class _CausalPass:
         readings[:count, 6:12] = samples.accels[k:end]
         readings[:count, 12:18] = samples.accels[k:end]
         start_state = kernel.u[:kernel.layout.n_state].copy()
-        taken = scan(readings[:count], rows)
+        history = self._history_views(k, count, held is not None)
+        taken = scan(readings[:count], rows, history)
         if taken == 0:
             return 0
         fields = scan.fields
@@ -262,7 +273,7 @@ class _CausalPass:
         if 0 <= mismatch_at < taken - 1:
             # Go on from the judged sample: re-run the scan up to it (the same numbers).
             kernel.u[:kernel.layout.n_state] = start_state
-            taken = scan(readings[:mismatch_at + 1], rows)
+            taken = scan(readings[:mismatch_at + 1], rows, history)
             assert taken == mismatch_at + 1
             last_outputs = True
         self._store(k, taken, rows, fields, model, mismatch_at >= 0)
@@ -322,21 +333,30 @@ class _CausalPass:
         out.flags[k:stop] = flags
         if out.history is None:
             return
-        h, m = out.history, self.estimator.context.n
-        for name in ("x_prior", "x"):
-            a, b = fields[name]
-            h[name][k:stop] = r[:, a:b].reshape(taken, 6, m)
+        # (the scan wrote the states, and the covariances into the reserved rows, itself)
+        h = out.history
         cov = out.covariance_history
         assert cov is not None
         if self.held is None:
-            (a, b), (c, d) = fields["P_prior"], fields["P"]
-            first = cov.add(r[:, a:b].reshape(taken, 6, m, m), r[:, c:d].reshape(taken, 6, m, m))
+            first = cov.commit(taken)
             cov.index[k:stop] = np.arange(first, first + taken)
         else:
             if self.held.row < 0 or self.held.history is not cov:
                 self.held.row, self.held.history = cov.add(state.P_prior[None], state.P[None]), cov
             cov.index[k:stop] = self.held.row
         h["F_index"][k:stop] = self.table.number(model)
+
+    def _history_views(self, k: int, count: int, held: bool) -> tuple[np.ndarray, ...]:
+        """Where the scan of samples ``k:k+count`` writes the history: ``x⁻``, ``P⁻``, ``x``, ``P``."""
+        out = self.out
+        if out.history is None:
+            return ()
+        i = k - self.base
+        if held:  # the constant-gain step has no covariance outputs
+            P_prior = P = self._empty
+        else:
+            P_prior, P = out.covariance_history.reserve(count)  # type: ignore[union-attr]
+        return (out.history["x_prior"][i:i + count], P_prior, out.history["x"][i:i + count], P)
 
     def _maybe_hold(self, model: object, start_state: np.ndarray, kernel: object) -> None:
         """Hold the covariance once what it has still to move is below :data:`HOLD_TOLERANCE`."""

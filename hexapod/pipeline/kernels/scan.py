@@ -56,35 +56,39 @@ class CompiledScan:
     def __init__(self, kernel: CompiledStep, anchors: object, *, history: bool = False) -> None:
         self.kernel = kernel
         outputs = kernel.layout.outputs
-        names = CAUSAL_FIELDS + (HISTORY_FIELDS if history else ())
         index, self.fields = [], {}
-        for name in names:
+        for name in CAUSAL_FIELDS:
             a, b = outputs[name]
             self.fields[name] = (len(index), len(index) + b - a)
             index.extend(range(a, b))
         self.width = len(index)
+        #: The history's fields, each written straight to an array of its own.
+        self.history = HISTORY_FIELDS if history else ()
+        groups = tuple(np.arange(*outputs[name]) for name in self.history)
         a, b = kernel.layout.inputs["enc"]
         assert kernel.layout.inputs["acc"] == (b, b + 6)
         assert kernel.layout.inputs["acc_raw"] == (b + 6, b + 12)
         self._scan = compiled_scan.CompiledScan(
             step_function(anchors, kernel.mode, kernel.n, kernel.pattern),  # type: ignore[arg-type]
             n_state=kernel.layout.n_state, seq_offset=a, n_seq=18,
-            ok_index=outputs["ok"][0], keep=np.array(index))
+            ok_index=outputs["ok"][0], keep=np.array(index), groups=groups)
 
     @property
     def available(self) -> bool:
         """False when the scan could not be compiled (the caller steps one sample at a time)."""
         return self._scan.available
 
-    def __call__(self, readings: np.ndarray, out: np.ndarray) -> int:
+    def __call__(self, readings: np.ndarray, out: np.ndarray,
+                 history: tuple[np.ndarray, ...] = ()) -> int:
         """Run the step over ``readings`` ``(m, 18)`` (encoders, accelerations, raw accelerations).
 
-        Rows of ``out`` ``(≥ m, width)`` receive the kept fields. Returns the
-        number of samples taken: the scan stops before the first sample
-        outside the common case, the kernel's input state that after the last
-        one taken.
+        Rows of ``out`` ``(≥ m, width)`` receive the kept fields, and the
+        arrays ``history`` (one per :attr:`history` field, C-contiguous,
+        ``m`` rows from their start) the filter history. Returns the number of
+        samples taken: the scan stops before the first sample outside the
+        common case, the kernel's input state that after the last one taken.
         """
-        return self._scan(self.kernel.u, self.kernel.y, readings, out)
+        return self._scan(self.kernel.u, self.kernel.y, readings, out, history)
 
 
 __all__ = ["CAUSAL_FIELDS", "HISTORY_FIELDS", "CompiledScan"]
