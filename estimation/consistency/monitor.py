@@ -39,6 +39,7 @@ All functions are pure and batched over leading strut axes ``(...)``.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -141,12 +142,19 @@ def monitor_init(spec: MonitorSpec, dt: float, shape: tuple[int, ...] = ()) -> M
                           f"{spec.window_s}) s")
     alpha = dt / spec.window_s
     nu = int((2 - alpha) / alpha)
-    bounds = np.array([chi2_upper(1, n_runs=n, confidence=spec.probability)
-                       for n in range(1, nu + 1)])
+    bounds = _bounds(nu, spec.probability)
     L = spec.max_lag
     return MonitorState(alpha=alpha, bounds=bounds, mean_u2=np.ones((*shape, 2)),
                         mean_lag=np.zeros((*shape, 2, L)), history=np.zeros((*shape, 2, L)),
                         log_factor=np.zeros(shape), encoder_gated_run=np.zeros(shape, dtype=np.int64))
+
+
+@functools.lru_cache(maxsize=64)
+def _bounds(nu: int, probability: float) -> np.ndarray:
+    # (a χ² quantile costs ~40 µs: a stream's every restart of the monitor asked for them again)
+    bounds = np.array([chi2_upper(1, n_runs=n, confidence=probability) for n in range(1, nu + 1)])
+    bounds.setflags(write=False)
+    return bounds
 
 
 def _autocorrelation(mean_lag: np.ndarray, mean_u2: np.ndarray) -> np.ndarray:
