@@ -7,7 +7,7 @@ benchmarks/results/pipeline.json and pipeline.md). Sections, all in one run:
    covariance): median and 99th percentile of single-step wall times over a
    replayed recording, full and steady filter, compiled (the default) and
    numpy only. Goal (issue 14): median <= 10 µs.
-2. Batch, on the circle recording (5.2 s) and on it looped to a minute: the
+2. Batch, on the circle recording (5.2 s) and on it looped to a minute (medians of passes): the
    causal pass alone (the compiled scan; goal >= 100 000 samples/s), the
    smoother alone, ``run`` causal and smoothed end to end (the sensor-fault
    pre-pass included; goal smoothed >= 50 000 samples/s), and beside them the
@@ -72,9 +72,13 @@ def _rate(n: int, fn) -> float:  # type: ignore[no-untyped-def]
     return n / (time.perf_counter() - start)
 
 
+def _median_rate(n: int, fn, repeats: int) -> float:  # type: ignore[no-untyped-def]
+    return float(np.median([_rate(n, fn) for _ in range(repeats)]))
+
+
 def batch_figures(hexapod: Hexapod, solver: ForwardSolver, rec: Recording, tag: str,
                   repeats: int) -> dict[str, float]:
-    """Samples per second of the batch stages on ``rec`` (best of ``repeats``: the machine is shared)."""
+    """Samples per second of the batch stages on ``rec``: medians of ``repeats`` passes."""
     told = told_settings()
     est = PoseEstimator(hexapod, told, solver=solver)
     est.run(rec.slice(0, 2000))  # build and load the compiled code
@@ -82,12 +86,11 @@ def batch_figures(hexapod: Hexapod, solver: ForwardSolver, rec: Recording, tag: 
     est.set_dt(rec.dt)
     samples = recording_samples(est, rec)
     out: dict[str, float] = {}
-    out["scan"] = max(_rate(n, lambda: causal_pass(est, samples)) for _ in range(repeats))
-    history = []
-    out["scan_with_history"] = max(_rate(n, lambda: history.append(
-        causal_pass(est, samples, history=True))) for _ in range(repeats))
-    out["run_causal"] = max(_rate(n, lambda: est.run(rec)) for _ in range(repeats))
-    out["run_smoothed"] = max(_rate(n, lambda: est.run(rec, smooth=True)) for _ in range(repeats))
+    out["scan"] = _median_rate(n, lambda: causal_pass(est, samples), repeats)
+    out["scan_with_history"] = _median_rate(n, lambda: causal_pass(est, samples, history=True),
+                                            repeats)
+    out["run_causal"] = _median_rate(n, lambda: est.run(rec), repeats)
+    out["run_smoothed"] = _median_rate(n, lambda: est.run(rec, smooth=True), repeats)
     stream = PoseEstimator(hexapod, told, solver=solver)
     stream.set_dt(rec.dt)
     edge = recording_samples(stream, rec)
@@ -97,7 +100,7 @@ def batch_figures(hexapod: Hexapod, solver: ForwardSolver, rec: Recording, tag: 
         for k in range(n):
             stream.step_sample(edge.sample(k))
 
-    out["streaming_loop"] = max(_rate(n, loop) for _ in range(min(repeats, 2)))
+    out["streaming_loop"] = _median_rate(n, loop, 3)
     print(f"batch ({tag}, {n} samples): " + ", ".join(f"{k} {v:.0f}/s" for k, v in out.items()),
           flush=True)
     return out
@@ -173,10 +176,10 @@ def main(argv: list[str]) -> int:
             print(f"step ({mode}{tag.replace('_', ', ')}): median {np.median(times):.1f} µs, "
                   f"p99 {np.percentile(times, 99):.1f} µs", flush=True)
 
-    repeats = 1 if args.quick else 3
-    figures["batch_circle"] = batch_figures(hexapod, solver, rec, "circle", repeats)
+    figures["batch_circle"] = batch_figures(hexapod, solver, rec, "circle", 1 if args.quick else 9)
     minute = looped(rec, 6_000 if args.quick else 60_000)
-    figures["batch_minute"] = batch_figures(hexapod, solver, minute, "a minute", repeats)
+    figures["batch_minute"] = batch_figures(hexapod, solver, minute, "a minute",
+                                            1 if args.quick else 5)
     with tempfile.TemporaryDirectory() as tmp:
         figures["end_to_end"] = end_to_end(rec, hours, Path(tmp))
 
@@ -188,8 +191,9 @@ def main(argv: list[str]) -> int:
     md = [
         "# Pose-estimator speed and memory", "",
         "`python -m benchmarks.bench_pipeline` on the default machine, one run "
-        f"({time.strftime('%Y-%m-%d')}); FK compiled: {solver.compiled}. Batch rates are the "
-        "best of three passes (the machine is shared), in samples per second.", "",
+        f"({time.strftime('%Y-%m-%d')}); FK compiled: {solver.compiled}. Batch rates are medians "
+        "of 9 passes (the circle) and 5 (the minute; the streaming loop 3), in samples per second; "
+        "the machine is shared.", "",
         "| streaming step | median | p99 | goal |", "|---|---|---|---|",
         *(f"| {mode} filter{label} | {figures[f'step_{mode}{tag}_median_us']:.1f} µs | "
           f"{figures[f'step_{mode}{tag}_p99_us']:.1f} µs | {goal} |"
