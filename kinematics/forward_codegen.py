@@ -199,6 +199,13 @@ def pose_jump(x0: ca.SX, x: ca.SX) -> ca.SX:
     return ca.vertcat(ca.norm_2(x[0:3] - x0[0:3]), 2 * ca.acos(cos_half))
 
 
+def anchor_digest(anchors: ModelAnchors) -> str:
+    """A short hash of the anchors: part of a generated function's name, so that the
+    compiled libraries of two geometries loaded into one process never share a symbol."""
+    return hashlib.sha256(anchors.base_anchors.tobytes()
+                          + anchors.platform_anchors.tobytes()).hexdigest()[:12]
+
+
 def build_newton_function(
     anchors: ModelAnchors, n_steps: int = N_STEPS, name: str | None = None
 ) -> ca.Function:
@@ -208,10 +215,7 @@ def build_newton_function(
     geometries loaded into one process never share a symbol name.
     """
     if name is None:
-        digest = hashlib.sha256(
-            anchors.base_anchors.tobytes() + anchors.platform_anchors.tobytes()
-        ).hexdigest()[:12]
-        name = f"hexfk_newton_{n_steps}_{digest}"
+        name = f"hexfk_newton_{n_steps}_{anchor_digest(anchors)}"
     x0 = ca.SX.sym("x0", 7)
     L = ca.SX.sym("L", 6)
     x, res_hist, J = newton_iterations(x0, L, anchors, n_steps)

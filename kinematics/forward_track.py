@@ -12,14 +12,17 @@ solver taking any row where the two steps do not converge.
 
 from __future__ import annotations
 
-import hashlib
-
 import casadi as ca
 import numpy as np
 
 from kinematics.compiled_scan import CompiledScan
 from kinematics.errors import KinematicsError
-from kinematics.forward_codegen import householder_inverse, newton_iterations, pose_jump
+from kinematics.forward_codegen import (
+    anchor_digest,
+    householder_inverse,
+    newton_iterations,
+    pose_jump,
+)
 from kinematics.model_anchors import ModelAnchors
 
 #: Newton steps per row (from the previous row's pose).
@@ -41,9 +44,7 @@ def track_function(anchors: ModelAnchors) -> ca.Function:
     jump = pose_jump(pose, x)
     ok = ca.logic_and(ca.logic_and(res[-1] <= limits[0], jump[0] <= limits[1]),
                       jump[1] <= limits[2])
-    digest = hashlib.sha256(anchors.base_anchors.tobytes()
-                            + anchors.platform_anchors.tobytes()).hexdigest()[:12]
-    return ca.Function(f"hexfk_track_{TRACK_NEWTON_STEPS}_{digest}", [u],
+    return ca.Function(f"hexfk_track_{TRACK_NEWTON_STEPS}_{anchor_digest(anchors)}", [u],
                        [ca.vertcat(x, ca.reshape(J_inv.T, 36, 1), ok)])
 
 
@@ -56,7 +57,7 @@ def track(solver: object, lengths: np.ndarray, start: np.ndarray
     Rows no start converges from are NaN with ``ok`` False; the next row
     starts from the last good pose.
     """
-    from kinematics.inverse import ik_jacobian
+    from kinematics.differential import fk_jacobian
 
     L = np.ascontiguousarray(lengths, dtype=float)
     n = len(L)
@@ -89,9 +90,8 @@ def track(solver: object, lengths: np.ndarray, start: np.ndarray
             from kinematics.se3 import se3_to_xyzquat
 
             last = poses[k] = se3_to_xyzquat(result.pose)
-            J = ik_jacobian(solver.anchors.base_anchors,  # type: ignore[attr-defined]
-                            solver.anchors.platform_anchors, poses[k])  # type: ignore[attr-defined]
-            J_inv[k] = np.linalg.inv(J)
+            J_inv[k] = fk_jacobian(solver.anchors.base_anchors,  # type: ignore[attr-defined]
+                                   solver.anchors.platform_anchors, poses[k])  # type: ignore[attr-defined]
             ok[k] = True
         k += 1
     return poses, J_inv, ok

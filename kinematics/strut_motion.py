@@ -220,16 +220,19 @@ def coupling_from_lengths(
     L_dot: np.ndarray,
     dt: float = 0.0,
     gravity: np.ndarray = GRAVITY_BASE,
+    J_pose_lengths: np.ndarray | None = None,
 ) -> np.ndarray:
     """The correction ``c`` ``(..., 6)`` [m/s²] from poses ``(..., 7)`` and strut rates ``(..., 6)``.
 
     :func:`coupling_from_twist_inputs` on the kinematics of ``pose`` (XYZQUAT
-    of ``T_base_platform``), the twist from :func:`kinematics.fk_jacobian` at that pose.
+    of ``T_base_platform``), the twist from :func:`kinematics.fk_jacobian` at that pose
+    (or ``J_pose_lengths`` ``(..., 6, 6)``, that Jacobian when the caller has it).
     """
     R, _ = xyzquat_to_rt(pose)
     s = strut_vectors(base_anchors, platform_anchors, pose)
     L = np.linalg.norm(s, axis=-1)
-    J_pose_lengths = fk_jacobian(base_anchors, platform_anchors, pose)
+    if J_pose_lengths is None:
+        J_pose_lengths = fk_jacobian(base_anchors, platform_anchors, pose)
     return coupling_from_twist_inputs(R, L, s / L[..., None], J_pose_lengths,
                                       anchor_skews(platform_anchors),
                                       np.asarray(L_dot, dtype=float), dt, gravity)

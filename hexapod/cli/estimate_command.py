@@ -11,6 +11,7 @@ from hexapod.cli import _files
 if TYPE_CHECKING:
     from hexapod.io.recording import Recording
     from hexapod.model import Hexapod
+    from hexapod.pipeline.identify import MachineIdentification
     from hexapod.pipeline.settings import EstimatorSettings
 
 #: Recordings longer than this many samples get a progress bar.
@@ -141,8 +142,7 @@ def run(args: argparse.Namespace) -> int:
     identification = None
     if not settings.identified and not args.no_identify:
         identification = identify_machine(hexapod, recording, settings, progress=progress)
-        print(f"identified on {args.recording.name} ({identification.seconds:.1f} s):")
-        print(identification.table())
+        _print_identification(args, identification)
         settings = identification.settings
     has_reference = recording.reference is not None
     evaluation = evaluate(hexapod, recording, settings, smooth=args.smooth,
@@ -154,11 +154,8 @@ def run(args: argparse.Namespace) -> int:
     trajectory = evaluation.trajectories[key]
     path = write_trajectory(args.out, trajectory, _files.command_line(args),
                             extra=model_metadata(settings, identification))
-    flagged = int((trajectory.flags != 0).sum())
-    print(f"wrote {path}: {len(trajectory)} poses ({key}); {flagged} sample(s) flagged")
-    if flagged:
-        counts = ", ".join(f"{name} {n}" for name, n in trajectory.flag_counts().items())
-        print(f"flags: {counts}")
+    _print_written(path, len(trajectory), key, trajectory.flag_counts(),
+                   int((trajectory.flags != 0).sum()))
     if has_reference:
         print(format_table(evaluation.table))
     return 0
@@ -179,13 +176,21 @@ def _stream_out(args: argparse.Namespace, hexapod: Hexapod, recording: Recording
     first = next(chunks)  # identification (if any) happens before the first chunk
     identification = estimator.identification
     if identification is not None:
-        print(f"identified on {args.recording.name} ({identification.seconds:.1f} s):")
-        print(identification.table())
+        _print_identification(args, identification)
     key = "fused, causal" + ("" if estimator.settings.coupling else ", no coupling")
     written = write_trajectory_chunks(args.out, itertools.chain([first], chunks),
                                       _files.command_line(args),
                                       extra=model_metadata(estimator.settings, identification))
-    print(f"wrote {written.path}: {written.rows} poses ({key}); {written.flagged} sample(s) flagged")
-    if written.flagged:
-        print("flags: " + ", ".join(f"{name} {n}" for name, n in written.flag_counts.items()))
+    _print_written(written.path, written.rows, key, written.flag_counts, written.flagged)
     return 0
+
+
+def _print_identification(args: argparse.Namespace, identification: MachineIdentification) -> None:
+    print(f"identified on {args.recording.name} ({identification.seconds:.1f} s):")
+    print(identification.table())
+
+
+def _print_written(path: Path, rows: int, key: str, counts: dict[str, int], flagged: int) -> None:
+    print(f"wrote {path}: {rows} poses ({key}); {flagged} sample(s) flagged")
+    if flagged:
+        print("flags: " + ", ".join(f"{name} {n}" for name, n in counts.items()))

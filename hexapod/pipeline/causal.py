@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from hexapod.io.results import PoseFlag
-from hexapod.pipeline.bank import BankModel, held_covariance_model
+from hexapod.pipeline.bank import held_covariance_model
 from hexapod.pipeline.edge import RecordingSamples
 from hexapod.pipeline.kernels.context import NEAR_SINGULAR_CONDITION
 from hexapod.pipeline.results import strut_flags
@@ -267,7 +267,9 @@ class _CausalPass:
         if taken == 0:
             return 0
         fields = scan.fields
-        mismatch_at = self._judge(state, model, rows, fields, taken)
+        state.model = model
+        state.mark_common_case()
+        mismatch_at = self._judge(state, rows, fields, taken)
         # The kernel's output buffer holds the last sample's outputs only if the scan ran to the end.
         last_outputs = taken == count
         if 0 <= mismatch_at < taken - 1:
@@ -281,11 +283,8 @@ class _CausalPass:
         state.innovations = rows[taken - 1, a:b].reshape(6, 2).copy()
         a, b = fields["S_diag"]
         state.innovation_variances = rows[taken - 1, a:b].reshape(6, 2).copy()
-        kernel.store_state(state, priors=last_outputs and held is None)
-        if held is not None:
-            state.x_prior = kernel.outputs[0].copy() if last_outputs else state.x_prior
-        state.model = model
-        state.mark_common_case()
+        # (the constant-gain kernel has no P⁻ output: the held one stays the state's)
+        kernel.store_state(state, priors=last_outputs)
         state.t = float(samples.t[k + taken - 1])
         state.k += taken
         if held is None and self.held_scan is not None and taken == SCAN_CHUNK \
@@ -293,15 +292,13 @@ class _CausalPass:
             self._maybe_hold(model, start_state, kernel)
         return taken
 
-    def _judge(self, state: EstimatorState, model: BankModel, rows: np.ndarray,
+    def _judge(self, state: EstimatorState, rows: np.ndarray,
                fields: dict[str, tuple[int, int]], taken: int) -> int:
         """The monitor's judgements within a scan, as the stream would make them: the row of
         the first that raised a mismatch (-1: none)."""
         monitor = self.estimator.monitor
         if state.monitor is None:
             return -1
-        state.model = model
-        state.mark_common_case()
         # rows j with (state.k + j + 1) % every == 0
         first = (-(state.k + 1)) % monitor.every
         judged = np.arange(first, taken, monitor.every)

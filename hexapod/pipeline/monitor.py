@@ -34,6 +34,15 @@ from hexapod.pipeline.state import EstimatorState
 MONITOR_PERIOD_S = 0.02
 
 
+def _nominal(state: EstimatorState, variances: np.ndarray) -> np.ndarray:
+    """Innovation variances ``(..., 6, 2)`` without the monitor's own inflation of ``r_accel``
+    (a full filter's; the steady gains never inflate it)."""
+    S = variances.copy()
+    if state.model is not None and state.model.K is None:
+        S[..., 1] -= (state.r_accel_factor - 1.0) * state.model.R[:, 1, 1]
+    return S
+
+
 class ModelMonitor:
     """Watches each strut's innovations; de-weights its accelerometer when the model is wrong.
 
@@ -76,10 +85,7 @@ class ModelMonitor:
         """
         if state.monitor is None or state.model is None:
             return len(innovations)
-        S = variances
-        if state.model.K is None:
-            S = S - (state.r_accel_factor - 1.0)[:, None] * np.stack(
-                [np.zeros(6), state.model.R[:, 1, 1]], axis=-1)
+        S = _nominal(state, variances)
         state.monitor, first = monitor_run(self.settings.monitor, state.monitor,
                                            innovations * innovations / S, innovations, S)
         if first < len(innovations):
@@ -90,10 +96,7 @@ class ModelMonitor:
     def judge(self, state: EstimatorState, k: int) -> None:
         """Judge ``state``'s last innovations if the ``k``-th sample is one the monitor judges."""
         if state.monitor is not None and k % self.every == 0 and state.model is not None:
-            y, S = state.innovations, state.innovation_variances
-            S_nominal = S.copy()
-            if state.model.K is None:  # (the steady gains never inflate r_accel)
-                S_nominal[:, 1] -= (state.r_accel_factor - 1.0) * state.model.R[:, 1, 1]
+            y, S_nominal = state.innovations, _nominal(state, state.innovation_variances)
             nis = np.where(state.used, y * y / S_nominal, np.nan)
             state.monitor, mismatch, factor, no_gate = monitor_step(
                 self.settings.monitor, state.monitor, nis, np.where(state.used, y, np.nan),

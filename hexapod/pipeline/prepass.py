@@ -24,9 +24,8 @@ from hexapod.io.recording import Recording
 from hexapod.model import Hexapod
 from hexapod.pipeline.settings import EstimatorSettings
 from hexapod.pipeline.units import accelerations_si, saturation_limits
-from kinematics import strut_vectors, xyzquat_to_rt
 from kinematics.forward import ForwardSolver
-from kinematics.strut_motion import anchor_skews, coupling_from_twist_inputs
+from kinematics.strut_motion import coupling_from_lengths
 
 #: Rows of the pre-pass's kinematics computed at once (bounds its memory on long recordings).
 PREPASS_BLOCK = 65536
@@ -50,39 +49,29 @@ def coupling_from_encoders(hexapod: Hexapod, recording: Recording, solver: Forwa
     encoders = median_filter(recording.encoders, size=(5, 1), mode="nearest")
     rates = np.gradient(encoders, recording.t, axis=0)
     n = len(recording)
-    out = np.empty((n, 6))
-    skews = anchor_skews(g.platform_anchors)
-    start, last_good = g.home_pose, None
+    out = np.full((n, 6), np.nan)
+    start = g.home_pose
     # In blocks: the pose, J⁻¹ and the strut kinematics of an hour's rows would be GBs.
     for a in range(0, n, PREPASS_BLOCK):
         b = min(n, a + PREPASS_BLOCK)
         poses, J_inv, ok = solver.track(encoders[a:b], start)
-        if ok.any():
-            good = np.flatnonzero(ok)
-            start = poses[good[-1]]
-            last_good = (poses[good[-1]], J_inv[good[-1]])
-        elif last_good is None:
-            out[a:b] = np.nan  # filled from the first good block below
-            continue
-        else:
-            good = np.array([], dtype=np.int64)
+        good = np.flatnonzero(ok)
         if good.size:
-            nearest = good[np.clip(np.searchsorted(good, np.arange(b - a)), 0, good.size - 1)]
-            poses, J_inv = poses[nearest], J_inv[nearest]
-        else:
-            poses = np.broadcast_to(last_good[0], (b - a, 7))
-            J_inv = np.broadcast_to(last_good[1], (b - a, 6, 6))
-        R, _ = xyzquat_to_rt(poses)
-        s = strut_vectors(g.base_anchors, g.platform_anchors, poses)
-        L = np.linalg.norm(s, axis=-1)
-        out[a:b] = coupling_from_twist_inputs(R, L, s / L[..., None], J_inv, skews, rates[a:b])
-    if last_good is None:
+            start = poses[good[-1]]
+            rows = _nearest_after(good, b - a)
+            out[a:b] = coupling_from_lengths(g.base_anchors, g.platform_anchors, poses[rows],
+                                             rates[a:b], J_pose_lengths=J_inv[rows])
+    solved = np.flatnonzero(~np.isnan(out[:, 0]))
+    if not solved.size:
         raise DataError(f"{recording.source}: forward kinematics of the encoder lengths fails "
                         "on every row; expected lengths of this machine in m")
-    missing = np.isnan(out[:, 0])
-    if missing.any():  # blocks before the first good pose take the first good row's coupling
-        out[missing] = out[np.argmax(~missing)]
-    return out
+    # Rows of a block with no pose take the coupling of the next row that has one.
+    return out[_nearest_after(solved, n)]
+
+
+def _nearest_after(good: np.ndarray, n: int) -> np.ndarray:
+    """For each of ``n`` rows, the first of the sorted rows ``good`` at or after it (the last after them)."""
+    return good[np.clip(np.searchsorted(good, np.arange(n)), 0, good.size - 1)]
 
 
 def corrected_accelerations(hexapod: Hexapod, recording: Recording, settings: EstimatorSettings,

@@ -41,6 +41,7 @@ import numpy as np
 
 from kinematics import casadi_se3 as cse3
 from kinematics.forward_codegen import (
+    anchor_digest,
     compile_function,
     householder_inverse,
     newton_iterations,
@@ -362,9 +363,7 @@ def build_step_function(anchors: ModelAnchors, mode: str, n: int,
     # dense: the buffer interface writes only structural non-zeros (diag is sparse)
     out = ca.densify(ca.vertcat(*[flat[key] for key in lay.outputs]))
     if name is None:
-        digest = hashlib.sha256(anchors.base_anchors.tobytes()
-                                + anchors.platform_anchors.tobytes()).hexdigest()[:12]
-        name = f"hexpose_step_{mode}_{n}_{digest}_{pattern.digest()}"
+        name = f"hexpose_step_{mode}_{n}_{anchor_digest(anchors)}_{pattern.digest()}"
     return ca.Function(name, [u], [out], ["u"], ["y"])
 
 
