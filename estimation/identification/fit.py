@@ -109,7 +109,8 @@ class _Objective:
         self.nut_max_hz = parameter_bounds(dt)["nut_frequency_hz"][1]
 
     def spec(self, theta: np.ndarray) -> StrutModelSpec:
-        return replace(self.base, **_values(theta, self.nut_max_hz, self.fitted))
+        return replace(self.base, **_values(theta, self.nut_max_hz, self.fitted,
+                                            self.base.mode_frequency_hz))
 
     def log_likelihood(self, theta: np.ndarray) -> float:
         self.calls += 1
@@ -123,13 +124,13 @@ class _Objective:
         return -ll / self.n if np.isfinite(ll) else 1e30
 
 
-def _values(theta: np.ndarray, nut_max_hz: float, fitted: tuple[str, ...] = FITTED
-            ) -> dict[str, float]:
+def _values(theta: np.ndarray, nut_max_hz: float, fitted: tuple[str, ...] = FITTED,
+            mode_frequency_hz: float = np.nan) -> dict[str, float]:
     values = {k: float(np.exp(v)) for k, v in zip(fitted, theta, strict=True)}
     if "nut_frequency_hz" in values:
         # The nut's corner is searched as a ratio >= 1 to the mode (see the module notes).
-        values["nut_frequency_hz"] = min(values["mode_frequency_hz"] * values["nut_frequency_hz"],
-                                         nut_max_hz)
+        mode = values.get("mode_frequency_hz", mode_frequency_hz)
+        values["nut_frequency_hz"] = min(mode * values["nut_frequency_hz"], nut_max_hz)
     return values
 
 
@@ -157,7 +158,8 @@ def _hessian(fun: _Objective, theta: np.ndarray, f0: float, h: float) -> np.ndar
 def fit_spec(start: StrutModelSpec, dt: float, z: np.ndarray, *,
              frequency_guesses: tuple[float, ...] = (), skip: int = 50,
              n_scan: int = 16, max_evaluations: int = 300,
-             known: tuple[str, ...] = ()) -> FitResult:
+             known: tuple[str, ...] = (),
+             mode_range_hz: tuple[float, float] | None = None) -> FitResult:
     """Fit :data:`FITTED` of ``start`` to ``z`` ``(N, 2)`` = ``[encoder - encoder[0], accel - bias]``.
 
     Parameters
@@ -166,7 +168,8 @@ def fit_spec(start: StrutModelSpec, dt: float, z: np.ndarray, *,
         Start values (the fields not fitted are kept).
     known
         Fields of :data:`FITTED` held at their ``start`` values (told by the
-        model file, e.g. the nut process); the mode's are always fitted.
+        model file, e.g. the nut process, or the mode the frequency response
+        shows); with the mode's frequency held there is no frequency scan.
     dt
         Sample period [s].
     frequency_guesses
@@ -177,32 +180,44 @@ def fit_spec(start: StrutModelSpec, dt: float, z: np.ndarray, *,
         Points of the log-spaced frequency scan.
     max_evaluations
         Cap on the likelihood evaluations of the local search.
+    mode_range_hz
+        ``(low, high)`` bounds of the mode frequency [Hz], inside
+        :func:`parameter_bounds`' (default those).
     """
     bounds = parameter_bounds(dt)
-    if {"mode_frequency_hz", "mode_damping"} & set(known):
-        raise EstimationError("known: the mode's frequency and damping are what is fitted")
+    if mode_range_hz is not None:
+        lo_b, hi_b = bounds["mode_frequency_hz"]
+        lo_r, hi_r = max(mode_range_hz[0], lo_b), min(mode_range_hz[1], hi_b)
+        if not lo_r < hi_r:
+            raise EstimationError(f"mode_range_hz: {mode_range_hz!r}; expected an interval inside "
+                                  f"[{lo_b:.3g}, {hi_b:.3g}] Hz at this sample rate")
+        bounds["mode_frequency_hz"] = (lo_r, hi_r)
     fitted = tuple(k for k in FITTED if k not in known)
     fun = _Objective(start, dt, z, skip, fitted)
     theta0 = _theta(start, bounds, fitted)
     lo_f, hi_f = bounds["mode_frequency_hz"]
     scan_hz = np.geomspace(max(lo_f, 5.0), hi_f, n_scan)
     candidates = np.concatenate([scan_hz, np.asarray(frequency_guesses, dtype=float)])
-    scan = np.full((candidates.size, len(SCAN_DAMPING)), -np.inf)
-    for i, f in enumerate(candidates):
-        for j, zeta in enumerate(SCAN_DAMPING):
-            theta = theta0.copy()
-            theta[0], theta[1] = np.log(np.clip(f, lo_f, hi_f)), np.log(zeta)
-            scan[i, j] = fun.log_likelihood(theta)
-    if not np.isfinite(scan).any():
-        raise EstimationError("identification: no mode frequency in "
-                              f"[{scan_hz[0]:.3g}, {hi_f:.3g}] Hz gives a finite likelihood")
-    i, j = np.unravel_index(int(np.argmax(scan)), scan.shape)
-    theta0[0] = np.log(np.clip(candidates[i], lo_f, hi_f))
-    theta0[1] = np.log(SCAN_DAMPING[j])
-    scan_ll = scan.max(axis=1)
+    scan_ll = np.full(candidates.size, -np.inf)
+    if "mode_frequency_hz" in fitted:
+        scan = np.full((candidates.size, len(SCAN_DAMPING)), -np.inf)
+        i_f, i_z = fitted.index("mode_frequency_hz"), fitted.index("mode_damping")
+        for i, f in enumerate(candidates):
+            for j, zeta in enumerate(SCAN_DAMPING):
+                theta = theta0.copy()
+                theta[i_f], theta[i_z] = np.log(np.clip(f, lo_f, hi_f)), np.log(zeta)
+                scan[i, j] = fun.log_likelihood(theta)
+        if not np.isfinite(scan).any():
+            raise EstimationError("identification: no mode frequency in "
+                                  f"[{scan_hz[0]:.3g}, {hi_f:.3g}] Hz gives a finite likelihood")
+        i, j = np.unravel_index(int(np.argmax(scan)), scan.shape)
+        theta0[i_f] = np.log(np.clip(candidates[i], lo_f, hi_f))
+        theta0[i_z] = np.log(SCAN_DAMPING[j])
+        scan_ll = scan.max(axis=1)
     box = [(np.log(bounds[k][0]), np.log(bounds[k][1])) for k in fitted]
     if "nut_frequency_hz" in fitted:
         box[fitted.index("nut_frequency_hz")] = (0.0, np.log(bounds["nut_frequency_hz"][1] / lo_f))
+    theta0 = np.clip(theta0, [b[0] for b in box], [b[1] for b in box])
     res = minimize(fun, theta0, method="L-BFGS-B", bounds=box,
                    options={"maxfun": max_evaluations, "eps": 1e-5, "ftol": 1e-8})
     theta = np.clip(res.x, [b[0] for b in box], [b[1] for b in box])

@@ -31,6 +31,12 @@ from estimation.identification.frequency import (
     transmissibility,
 )
 from estimation.identification.likelihood import innovation_log_likelihood, steady_innovations
+from estimation.identification.mode_selection import (
+    DEFAULT_MODE_RANGE_HZ,
+    ResponseHalves,
+    mode_rejection,
+    select_mode,
+)
 from estimation.identification.result import ParameterEstimate, StrutIdentification
 from estimation.sensors.validation import as_time, sample_period
 
@@ -185,7 +191,9 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
                    prior: StrutModelSpec | None = None,
                    accel_bandwidth_hz: float = 0.0,
                    accel_bandwidth_order: int = 2,
-                   known: StrutModelSpec | None = None) -> StrutIdentification:
+                   known: StrutModelSpec | None = None,
+                   mode_range_hz: tuple[float, float] = DEFAULT_MODE_RANGE_HZ,
+                   ) -> StrutIdentification:
     """Identify one strut's :class:`StrutModelSpec` from a recording.
 
     Parameters
@@ -214,6 +222,16 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
         recording cannot size the slow offset the encoder misses, and a nut
         process fitted freely lets a spurious light mode explain the encoder's
         own wobble.
+    mode_range_hz
+        ``(low, high)`` where this strut's mode may physically be [Hz] (the
+        model file's ``mode_range_hz``); a mode outside it, or at its edge, is
+        not identified.
+
+    The likelihood fit's mode is accepted only when it explains the measured
+    frequency response of each half of the recording clearly better than a
+    rigid strut (:mod:`~estimation.identification.mode_selection`); otherwise
+    the mode the response itself shows, checked the same way, is held and
+    the rest fitted; otherwise the strut is not identified, with the reasons.
 
     Returns
     -------
@@ -276,21 +294,52 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
         start = replace(start, nut_std_m=known.nut_std_m, nut_frequency_hz=known.nut_frequency_hz,
                         nut_damping=known.nut_damping)
         held = ("nut_std_m", "nut_frequency_hz")
-    try:
-        fit = fit_spec(start, dt, z, frequency_guesses=(guess.frequency_hz,), skip=skip,
-                       known=held)
-    except EstimationError as exc:
-        extra["scale_factor"] = ParameterEstimate(1.0, np.inf, False, "fit failed")
+    halves = ResponseHalves.measure(acc_enc, acc - bias.value, dt, mode_range_hz=mode_range_hz,
+                                    accel_bandwidth_hz=start.accel_bandwidth_hz,
+                                    accel_bandwidth_order=start.accel_bandwidth_order)
+    range_hz = halves.range_hz
+
+    def fail(reason: str) -> StrutIdentification:
+        extra["scale_factor"] = ParameterEstimate(1.0, np.inf, False, "mode not identified")
         frf = FrequencyResponse(freq, H, coh, transmissibility(freq, conservative.mode_frequency_hz,
                                                                 conservative.mode_damping))
-        return _not_identified(f"likelihood fit failed ({exc})", conservative, extra, frf, dt, n,
-                               nis_before)
+        return _not_identified(reason, conservative, extra, frf, dt, n, nis_before)
+
+    if not range_hz[0] < range_hz[1]:
+        return fail(f"mode range [{range_hz[0]:.3g}, {range_hz[1]:.3g}] Hz is empty at this "
+                    "sample rate")
+    guess_hz = float(np.clip(guess.frequency_hz, *range_hz))
+    try:
+        fit = fit_spec(start, dt, z, frequency_guesses=(guess_hz,), skip=skip, known=held,
+                       mode_range_hz=range_hz)
+    except EstimationError as exc:
+        return fail(f"likelihood fit failed ({exc})")
+    f_rel = fit.log_std["mode_frequency_hz"]
+    f_ml = fit.spec.mode_frequency_hz
+    ml_reason = mode_rejection(f_ml, f_ml * float(np.expm1(f_rel)) if np.isfinite(f_rel) else np.inf,
+                               halves.misfit(f_ml, fit.spec.mode_damping), range_hz)
+    mode_note = "likelihood fit, checked on the held-out frequency response"
+    selection = None
+    if ml_reason:
+        selection = select_mode(halves, candidates_hz=(f_ml,))
+        if not selection.accepted:
+            return fail(f"likelihood fit rejected: {ml_reason}; frequency response: "
+                        f"{selection.reason}")
+        held = (*held, "mode_frequency_hz", "mode_damping")
+        start = replace(fit.spec, mode_frequency_hz=selection.frequency_hz,
+                        mode_damping=selection.damping)
+        try:
+            fit = fit_spec(start, dt, z, skip=skip, known=held, mode_range_hz=range_hz)
+        except EstimationError as exc:
+            return fail(f"likelihood fit failed ({exc})")
+        f_rel = float(np.log1p(selection.frequency_std / selection.frequency_hz))
+        mode_note = (f"frequency response (the likelihood fit's {f_ml:.3g} Hz was rejected: "
+                     f"{ml_reason})")
     spec = _consistent(fit.spec, dt, z, moving, skip)
     rigid = replace(spec, mode_frequency_hz=conservative.mode_frequency_hz,
                     mode_damping=conservative.mode_damping)
     gain = (_log_likelihood(spec, dt, z, skip) - _log_likelihood(rigid, dt, z, skip))
-    f_rel = fit.log_std["mode_frequency_hz"]
-    lo, hi = bounds["mode_frequency_hz"]
+    lo, hi = range_hz
     excited = bool(gain > MIN_GAIN_PER_SAMPLE * moving.sum() and f_rel < MAX_FREQUENCY_REL_STD
                    and lo * 1.02 < spec.mode_frequency_hz < hi / 1.02)
     extra["scale_factor"] = scale_factor(acc_enc, acc - bias.value, ~rests.mask, dt,
@@ -307,13 +356,18 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
     params: dict[str, ParameterEstimate] = {}
     for k in FITTED:
         value = float(getattr(spec, k))
+        if selection is not None and k in ("mode_frequency_hz", "mode_damping"):
+            std = selection.frequency_std if k == "mode_frequency_hz" else selection.damping_std
+            params[k] = ParameterEstimate(value, std, True, mode_note)
+            continue
         if k in held:
             params[k] = ParameterEstimate(value, 0.0, False, "given by the model file")
             continue
         std = value * float(np.expm1(fit.log_std[k])) if np.isfinite(fit.log_std[k]) else np.inf
         at_bound = not (bounds[k][0] * 1.02 < value < bounds[k][1] / 1.02)
         ok = np.isfinite(std) and not at_bound
-        note = "likelihood fit" + (", at a search bound" if at_bound else "") + (
+        note = (mode_note if k == "mode_frequency_hz" else "likelihood fit") + (
+            ", at a search bound" if at_bound else "") + (
             "" if np.isfinite(std) else ", flat likelihood") + (
             f", x {value / getattr(fit.spec, k):.3g} for in-motion consistency"
             if value > getattr(fit.spec, k) * 1.001 else "")
