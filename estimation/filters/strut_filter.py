@@ -8,13 +8,14 @@ accelerometer), with the checks, gating and flags a user needs.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import ArrayLike
 
 from estimation.consistency.gate import NisGate
+from estimation.consistency.guard import GuardSpec, guard_departure
 from estimation.consistency.monitor import MonitorSpec, monitor_init, monitor_step
 from estimation.correction.rests import detect_rests
 from estimation.correction.temperature import compensate_temperature
@@ -32,7 +33,8 @@ from estimation.sensors.accelerometer import (
 from estimation.sensors.encoder import EncoderSpec
 from estimation.sensors.validation import as_time, sample_period
 
-__all__ = ["FLAGS", "FilterState", "FusedStrut", "StepResult", "StrutFilter", "fuse_strut"]
+__all__ = ["FLAGS", "FilterState", "FusedStrut", "StepResult", "StrutFilter", "fuse_strut",
+           "guard_fused"]
 
 #: Bits of the per-sample ``flags`` of :class:`FusedStrut`. Each
 #: :class:`~estimation.faults.SensorFault` ``f`` is the bit ``f << 5``
@@ -43,7 +45,7 @@ __all__ = ["FLAGS", "FilterState", "FusedStrut", "StepResult", "StrutFilter", "f
 FLAGS = {"encoder_missing": 1, "encoder_gated": 2, "accel_missing": 4,
          "accel_saturated": 8, "accel_gated": 16,
          **{f"{kind.name.lower()}": int(kind) << 5 for kind in SensorFault},
-         "model_mismatch": 1 << 11, "encoder_gate_overridden": 1 << 12}
+         "model_mismatch": 1 << 11, "encoder_gate_overridden": 1 << 12, "guarded": 1 << 13}
 
 
 #: The monitor :func:`fuse_strut` runs unless told otherwise (frozen, shared).
@@ -343,3 +345,29 @@ def fuse_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
                       position_std=np.sqrt(var[:, 0] + discarded**2),
                       velocity_std=np.sqrt(var[:, 1]),
                       nis=run.nis_channel[:, 0], flags=flags, n_gated=int(run.gated.sum()))
+
+
+def guard_fused(fused: FusedStrut, encoder_m: ArrayLike, accel_m_s2: ArrayLike,
+                spec: GuardSpec) -> FusedStrut:
+    """``fused`` with its departure from the encoder held to what the strut's physics allows.
+
+    :func:`~estimation.consistency.guard.guard_departure` on ``position -
+    encoder``, with the accelerometer ``(N,)`` [m/s²] less its first-rest mean
+    (its bias and gravity) as the strut end's acceleration. Rows where the
+    guard acts are flagged ``guarded`` and ``model_mismatch``; their position
+    std is at least the allowance over ``n_sigma`` (the truth is within it of
+    the encoder). Velocity and acceleration are the filter's.
+    """
+    enc = np.asarray(encoder_m, dtype=float)
+    acc = np.asarray(accel_m_s2, dtype=float)
+    dt = float(np.median(np.diff(fused.t)))
+    strut_end = acc - _first_rest_mean(fused.t, enc, acc)
+    result = guard_departure(fused.position - enc, strut_end, dt, spec)
+    on = result.active
+    if not on.any():
+        return fused
+    flags = fused.flags.copy()
+    flags[on] |= FLAGS["guarded"] | FLAGS["model_mismatch"]
+    position = np.where(on, enc + result.departure, fused.position)
+    std = np.where(on, np.maximum(fused.position_std, result.bound / spec.n_sigma), fused.position_std)
+    return replace(fused, position=position, position_std=std, flags=flags)

@@ -36,7 +36,7 @@ from estimation.identification.frequency import (
     transmissibility,
 )
 
-__all__ = ["DEFAULT_MODE_RANGE_HZ", "HELD_OUT_MARGIN", "ModeSelection", "ResponseHalves",
+__all__ = ["CONTRADICTION", "DEFAULT_MODE_RANGE_HZ", "HELD_OUT_MARGIN", "ModeSelection", "ResponseHalves",
            "mode_rejection", "response_misfit", "select_mode"]
 
 #: The default physically stated range of a strut's axial mode [Hz]: wide (any strut a
@@ -45,6 +45,11 @@ __all__ = ["DEFAULT_MODE_RANGE_HZ", "HELD_OUT_MARGIN", "ModeSelection", "Respons
 DEFAULT_MODE_RANGE_HZ = (10.0, 10000.0)
 #: A mode is accepted when its held-out misfit is at most this fraction of a rigid strut's.
 HELD_OUT_MARGIN = 0.85
+#: A proposed mode (the likelihood fit's) is refused when its held-out misfit exceeds this
+#: multiple of a rigid strut's: it predicts a response the recording contradicts. Looser
+#: than :data:`HELD_OUT_MARGIN`, because a screw's lead error, seen by the accelerometer at
+#: speed/lead Hz and not by the encoder, spoils the measured response of a correct mode too.
+CONTRADICTION = 2.0
 #: Relative distance from the edge of the range within which a mode counts as at the edge.
 EDGE = 0.03
 #: Largest relative std of the mode frequency that still counts as identified.
@@ -238,16 +243,19 @@ def select_mode(halves: ResponseHalves, *, candidates_hz: tuple[float, ...] = ()
 
 
 def mode_rejection(frequency_hz: float, frequency_std: float, held_out: tuple[float, float],
-                   range_hz: tuple[float, float]) -> str:
+                   range_hz: tuple[float, float], *, limit: float = HELD_OUT_MARGIN) -> str:
     """Why a mode is not accepted ("" when it is): held-out misfit, range, constraint.
 
-    The one rule for every candidate, whichever fit proposed it.
+    The one rule for every candidate, whichever fit proposed it; ``limit`` is
+    the held-out misfit allowed, as a fraction of a rigid strut's
+    (:data:`HELD_OUT_MARGIN` for the response's own mode, :data:`CONTRADICTION`
+    for the likelihood fit's).
     """
     lo, hi = range_hz
-    if not max(held_out) <= HELD_OUT_MARGIN:
+    if not max(held_out) <= limit:
         return (f"the mode at {frequency_hz:.3g} Hz does not explain the response of the part "
                 f"of the recording it was not fitted on (misfit {max(held_out):.2f} of a rigid "
-                f"strut's; accepted at most {HELD_OUT_MARGIN})")
+                f"strut's; accepted at most {limit})")
     if not (lo * (1 + EDGE) < frequency_hz < hi * (1 - EDGE)):
         return f"mode {frequency_hz:.3g} Hz at or beyond the edge of its range [{lo:.3g}, {hi:.3g}] Hz"
     if not frequency_std < MAX_FREQUENCY_REL_STD * frequency_hz:

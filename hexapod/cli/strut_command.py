@@ -11,13 +11,14 @@ from hexapod.cli import _files
 if TYPE_CHECKING:
     import numpy as np
 
+    from estimation.consistency.guard import GuardSpec
     from estimation.filters.models import StrutModelSpec
     from estimation.filters.strut_filter import FusedStrut
     from estimation.identification import StrutIdentification
     from hexapod.config import Config
     from hexapod.io.strut_recording import StrutRecording
 
-__all__ = ["add_parser", "error_table", "fuse_recording", "identify_recording", "run"]
+__all__ = ["add_parser", "error_table", "fuse_recording", "guard_spec", "identify_recording", "run"]
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -99,26 +100,46 @@ def identify_recording(recording: StrutRecording, config: Config) -> StrutIdenti
             return identify_strut(recording.t, recording.encoder, _accel_m_s2(recording, config),
                                   r_encoder=r_encoder, accel_bandwidth_hz=sensor.bandwidth_hz,
                                   accel_bandwidth_order=min(sensor.bandwidth_order, 4),
-                                  known=config.strut_bed.model)
+                                  known=config.strut_bed.model,
+                                  mode_range_hz=_mode_range(config))
     except DataError as exc:
         dt = float(recording.t[1] - recording.t[0]) if recording.t.size > 1 else 1e-3
         return unidentified(str(exc), r_encoder=r_encoder, dt=dt, n_samples=recording.t.size)
 
 
+def _mode_range(config: Config) -> tuple[float, float]:
+    from hexapod.pipeline.settings import EstimatorSettings
+
+    return EstimatorSettings.from_config(config).mode_range_hz
+
+
+def guard_spec(config: Config, spec: StrutModelSpec) -> GuardSpec:
+    """The guard of one strut: its mode range's floor, the model file's nut process and the
+    encoder's noise (:mod:`estimation.consistency.guard`)."""
+    from estimation.consistency.guard import GuardSpec
+
+    return GuardSpec(floor_hz=_mode_range(config)[0], nut_std_m=spec.nut_std_m,
+                     noise_std_m=float(spec.r_encoder) ** 0.5)
+
+
 def fuse_recording(recording: StrutRecording, config: Config, *, smooth: bool = False,
-                   spec: StrutModelSpec | None = None) -> FusedStrut:
+                   spec: StrutModelSpec | None = None, guard: bool = True) -> FusedStrut:
     """Run :func:`~estimation.filters.fuse_strut` on a recording with a config's settings.
 
-    ``spec``: the strut's model (default the config's ``[strut_bed]`` one).
+    ``spec``: the strut's model (default the config's ``[strut_bed]`` one);
+    ``guard``: hold the fused length within what the strut's physics allows of
+    its encoder (:func:`~estimation.filters.guard_fused`).
     """
-    from estimation.filters.strut_filter import fuse_strut
+    from estimation.filters.strut_filter import fuse_strut, guard_fused
 
-    return fuse_strut(recording.t, recording.encoder, _accel_m_s2(recording, config),
-                      spec=config.strut_bed.model if spec is None else spec,
-                      accelerometer=config.accelerometer,
-                      temperature_c=recording.temperature,
-                      gate_probability=config.strut_bed.gate_probability, smooth=smooth,
-                      bias_std_m_s2=config.strut_bed.bias_std_m_s2)
+    spec = config.strut_bed.model if spec is None else spec
+    accel = _accel_m_s2(recording, config)
+    fused = fuse_strut(recording.t, recording.encoder, accel, spec=spec,
+                       accelerometer=config.accelerometer,
+                       temperature_c=recording.temperature,
+                       gate_probability=config.strut_bed.gate_probability, smooth=smooth,
+                       bias_std_m_s2=config.strut_bed.bias_std_m_s2)
+    return guard_fused(fused, recording.encoder, accel, guard_spec(config, spec)) if guard else fused
 
 
 def error_table(recording: StrutRecording, fused: FusedStrut) -> str:

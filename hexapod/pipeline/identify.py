@@ -169,7 +169,8 @@ def identify_machine(
     with threadpool_limits(limits=1, user_api="blas"):
         for i in legs:
             struts.append(_identify_one(t, recording.encoders[:, i], corrected[:, i],
-                                        settings.filters[i], recording.dt))
+                                        settings.filters[i], recording.dt,
+                                        settings.mode_range_hz))
     filters = tuple(_with_known(s.spec, p) for s, p in zip(struts, settings.filters, strict=True))
     source = f"identified on {recording.source}"
     return MachineIdentification(tuple(struts), settings.with_filters(filters, source),
@@ -211,7 +212,7 @@ def model_metadata(settings: EstimatorSettings,
 
 
 def _identify_one(t: np.ndarray, encoder: np.ndarray, accel: np.ndarray, prior: StrutModelSpec,
-                  dt: float) -> StrutIdentification:
+                  dt: float, mode_range_hz: tuple[float, float]) -> StrutIdentification:
     """One strut's identification, on the samples its accelerometer may be trusted with.
 
     Saturated or faulty samples (NaN) end the usable part: the strut is
@@ -234,7 +235,8 @@ def _identify_one(t: np.ndarray, encoder: np.ndarray, accel: np.ndarray, prior: 
         return identify_strut(t[:usable], encoder[:usable], accel[:usable],
                               r_encoder=prior.r_encoder,
                               accel_bandwidth_hz=prior.accel_bandwidth_hz,
-                              accel_bandwidth_order=prior.accel_bandwidth_order, known=prior)
+                              accel_bandwidth_order=prior.accel_bandwidth_order, known=prior,
+                              mode_range_hz=mode_range_hz)
     except DataError as exc:
         return unidentified(str(exc), r_encoder=prior.r_encoder, dt=dt, n_samples=len(t))
 

@@ -109,6 +109,10 @@ class EstimatorSettings:
     max_gap_factor
         A time step longer than this many nominal periods restarts the
         filters (flagged ``RESTART``) instead of predicting across it.
+    mode_range_hz
+        ``(low, high)`` where a strut's axial mode may physically be [Hz]:
+        identification accepts no mode outside it, and the guard bounds a
+        strut's deflection by ``|a| / (2π low)²``.
     model_source
         Where the strut models come from: ``"conservative"`` (nobody
         identified them) or the identification's source.
@@ -133,6 +137,7 @@ class EstimatorSettings:
     filter_mode: str = _shipped("filter_mode")
     dt_tolerance: float = _shipped("dt_tolerance")
     max_gap_factor: float = _shipped("max_gap_factor")
+    mode_range_hz: tuple[float, float] = _shipped("mode_range_hz")
     model_source: str = _shipped("model_source")
     monitor: MonitorSpec | None = _shipped("monitor")  # noqa: RUF009 (a default_factory field)
     faults: FaultSpec | None = _shipped("faults")  # noqa: RUF009 (a default_factory field)
@@ -180,6 +185,14 @@ class EstimatorSettings:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and low <= value < high):
                 raise ConfigError(
                     f"EstimatorSettings.{name}: {value!r}; expected a number in [{low}, {high})")
+        try:
+            lo, hi = (float(v) for v in self.mode_range_hz)
+        except (TypeError, ValueError):
+            lo = hi = math.nan
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
+            raise ConfigError(f"EstimatorSettings.mode_range_hz: {self.mode_range_hz!r}; expected "
+                              "[low, high] in Hz with 0 < low < high")
+        object.__setattr__(self, "mode_range_hz", (lo, hi))
         if self.monitor is not None and not isinstance(self.monitor, MonitorSpec):
             raise ConfigError(f"EstimatorSettings.monitor: {self.monitor!r}; expected a "
                               "MonitorSpec or None")
@@ -227,6 +240,7 @@ class EstimatorSettings:
         """
         first = self.filters[0]
         table: dict[str, Any] = {name: getattr(self, name) for name in _MACHINE_KEYS}
+        table["mode_range_hz"] = list(self.mode_range_hz)
         if table["gate_probability"] is None:
             table["gate_probability"] = False
         table.update({name: getattr(first, name) for name in sorted(_SPEC_KEYS)})
@@ -245,7 +259,7 @@ class EstimatorSettings:
 #: Keys of ``[estimator]`` that are machine-wide fields of :class:`EstimatorSettings`.
 _MACHINE_KEYS: tuple[str, ...] = ("accel_units", "coupling", "gate_probability", "max_rejections",
                                   "initial_std_other", "warmup_s", "filter_mode", "dt_tolerance",
-                                  "max_gap_factor", "model_source")
+                                  "max_gap_factor", "mode_range_hz", "model_source")
 
 
 def _optional_spec(kind: type, table: Mapping[str, Any], where: str) -> Any:

@@ -1,0 +1,156 @@
+"""A guard on the fused length's departure from the encoder that holds whatever the model.
+
+The consistency monitor judges the data against the strut's model, so a
+model wrong in the way that makes large slow deflections plausible (a mode
+far too low) passes its own test. The guard asks the physics instead. The
+strut end hangs on the nut by a spring whose mode is at least the strut's
+physically stated floor ``ω_min`` (the model file's ``mode_range_hz``); its
+acceleration is ``a = -ω² δ - 2ζω δ'``, so at the instant a deflection peaks
+``|δ| = |a| / ω²``, and over the last oscillation period
+
+    |δ(t)| ≤ (1 + 2ζ) · max |a| over the last window / ω_min².
+
+Between the encoder (motor side) and the strut end there is also the nut:
+the screw's play and its lead error, which the model file states
+(``play_m``, ``nut_std_m``). So the truth lies within
+
+    B(t) = (1 + 2ζ) · env(t) / ω_min² + play + n_σ · √(nut_std² + noise²)
+
+of the encoder, and the guard clips the fused length's departure to
+``[-B, B]``. Clipping onto an interval that holds the truth never moves the
+estimate away from it (a projection onto a convex set is non-expansive): a
+wrong model can make the fused length worse than the encoder by at most the
+physics allows, never by its own invention. Rows where the clip acts are
+flagged; the guard lets go as soon as the departure is explained again.
+
+:func:`guard_departure` (batch) and :class:`StreamingGuard` (one sample at a
+time) compute the same thing to the bit: the envelope is a causal sliding
+maximum over the same window.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import maximum_filter1d
+
+from estimation.errors import ConfigError
+
+__all__ = ["GuardSpec", "StreamingGuard", "guard_departure"]
+
+
+@dataclass(frozen=True)
+class GuardSpec:
+    """What the physics of one strut allows between its encoder and its end (SI units).
+
+    Attributes
+    ----------
+    floor_hz
+        The lowest the strut's mode can physically be [Hz] (its mode range's floor).
+    play_m
+        The screw's play (backlash) [m], as the model file states it (0: unknown,
+        then ``nut_std_m`` must cover it).
+    nut_std_m
+        Std of the nut's offset from the motor side (lead error, play) [m].
+    noise_std_m
+        Std of the encoder's and the estimate's own noise [m].
+    n_sigma
+        Width of the allowance in stds of the random parts.
+    damping
+        Largest damping ratio the bound allows for (the ``1 + 2ζ``) [-].
+    window_periods
+        Length of the envelope's window in periods of ``floor_hz``.
+    """
+
+    floor_hz: float
+    nut_std_m: float
+    play_m: float = 0.0
+    noise_std_m: float = 0.0
+    n_sigma: float = 4.0
+    damping: float = 0.2
+    window_periods: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("floor_hz", "n_sigma", "window_periods"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ConfigError(f"GuardSpec.{name}: {value!r}; expected a finite number > 0")
+        for name in ("nut_std_m", "play_m", "noise_std_m", "damping"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ConfigError(f"GuardSpec.{name}: {value!r}; expected a finite number >= 0")
+
+    def window(self, dt: float) -> int:
+        """Samples in the envelope's window at sample period ``dt`` [s]."""
+        return max(1, round(self.window_periods / (self.floor_hz * dt)))
+
+    def bound(self, envelope: np.ndarray) -> np.ndarray:
+        """``B`` [m] for the acceleration envelope ``envelope`` [m/s²] (any shape)."""
+        w = 2.0 * math.pi * self.floor_hz
+        random = self.n_sigma * math.hypot(self.nut_std_m, self.noise_std_m)
+        return (1.0 + 2.0 * self.damping) * envelope / (w * w) + self.play_m + random
+
+
+@dataclass(frozen=True)
+class GuardResult:
+    """What :func:`guard_departure` decided, per sample ``(N,)``.
+
+    Attributes
+    ----------
+    departure
+        The departure from the encoder after the guard [m].
+    bound
+        The physical allowance ``B`` [m].
+    active
+        True where the guard clipped the departure.
+    """
+
+    departure: np.ndarray
+    bound: np.ndarray
+    active: np.ndarray
+
+
+def guard_departure(departure_m: np.ndarray, accel_m_s2: np.ndarray, dt: float,
+                    spec: GuardSpec) -> GuardResult:
+    """Clip the fused-minus-encoder departure ``(N,)`` [m] to what the physics allows.
+
+    ``accel_m_s2`` ``(N,)``: the strut end's acceleration along the strut
+    [m/s²] (bias and gravity removed; NaN where unknown: the envelope then
+    holds the window's largest known value, or, with none, the departure is
+    clipped to the nut's allowance). Pure; equal to :class:`StreamingGuard`.
+    """
+    d = np.asarray(departure_m, dtype=float)
+    a = np.abs(np.asarray(accel_m_s2, dtype=float))
+    a = np.where(np.isfinite(a), a, 0.0)
+    w = spec.window(dt)
+    # Causal sliding maximum over the last w samples (this one included).
+    env = maximum_filter1d(a, size=w, origin=(w - 1) // 2, mode="constant", cval=0.0)
+    bound = spec.bound(env)
+    clipped = np.clip(d, -bound, bound)
+    active = np.abs(d) > bound
+    return GuardResult(np.where(np.isfinite(d), clipped, d), bound, active & np.isfinite(d))
+
+
+class StreamingGuard:
+    """:func:`guard_departure` one sample at a time (same decisions, same values)."""
+
+    def __init__(self, spec: GuardSpec, dt: float) -> None:
+        self.spec = spec
+        self._window: deque[float] = deque(maxlen=spec.window(dt))
+
+    def reset(self) -> None:
+        """Forget the envelope (a new stream)."""
+        self._window.clear()
+
+    def step(self, departure_m: float, accel_m_s2: float) -> tuple[float, float, bool]:
+        """``(departure after the guard [m], bound [m], active)`` for one sample."""
+        a = abs(float(accel_m_s2))
+        self._window.append(a if math.isfinite(a) else 0.0)
+        bound = float(self.spec.bound(np.float64(max(self._window))))
+        d = float(departure_m)
+        if not math.isfinite(d) or abs(d) <= bound:
+            return d, bound, False
+        return math.copysign(bound, d), bound, True
