@@ -211,13 +211,22 @@ def second_order_response(u: np.ndarray, w: float, c: float, dt: float
     A[1, 3], A[2, 3] = c, 1.0
     Phi = expm(A * dt)
     Ad, Bd = Phi[:3, :3], Phi[:3, 3]
-    state = np.array([u[0], 0.0, u[0]])
-    y = np.empty((len(u), 2))
-    for k in range(len(u)):
-        y[k] = state[:2]
-        # Re-anchor the input on the sample so rounding never accumulates.
-        state = Ad @ np.array([state[0], state[1], u[k]]) + Bd * u_dot[k]
-    return y[:, 0], y[:, 1], u_dot
+    # Row k of ``z`` is the step's input ``[y, ẏ, u]`` at sample k: the next row is
+    # ``Ad z_k + Bd u̇_k`` with its input re-anchored on the sample so rounding never
+    # accumulates. The loop calls one matrix-vector product (``Ad.dot`` and ``Ad @``
+    # reach the same BLAS gemv) and one addition a sample on preallocated rows: the
+    # same operations on the same numbers as building each input vector anew, so the
+    # same bits, in about half the time.
+    z = np.empty((len(u), 3))
+    z[0] = u[0], 0.0, u[0]
+    rows, forced = list(z), list(u_dot[:, None] * Bd)
+    samples = u.tolist()
+    product, add = Ad.dot, np.add
+    for k in range(len(u) - 1):
+        row = rows[k + 1]
+        add(product(rows[k]), forced[k], out=row)
+        row[2] = samples[k + 1]
+    return z[:, 0], z[:, 1], u_dot
 
 
 def backlash(drive: np.ndarray, width: float) -> np.ndarray:
@@ -227,10 +236,13 @@ def backlash(drive: np.ndarray, width: float) -> np.ndarray:
     for a first outward move, half a gap behind the drive.
     """
     out = np.empty_like(drive)
-    nut = drive[0] - width / 2
-    for k, x in enumerate(drive):
-        nut = min(max(nut, x - width / 2), x + width / 2)
-        out[k] = nut
+    half = width / 2
+    nut = drive[0] - half
+    nuts = []
+    for x in drive.tolist():  # Python floats: the same IEEE arithmetic, without numpy scalars
+        nut = min(max(nut, x - half), x + half)
+        nuts.append(nut)
+    out[:] = nuts
     return out
 
 
