@@ -3,21 +3,13 @@
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
 
-
-def test_reproduce_paper_quick(tmp_path: Path) -> None:
+def test_reproduce_paper_quick(tmp_path: Path, run_example) -> None:  # type: ignore[no-untyped-def]
     out = tmp_path / "table.json"
-    done = subprocess.run([sys.executable, str(ROOT / "examples" / "reproduce_paper.py"),
-                           "--runs", "1", "--out", str(out)], cwd=ROOT, capture_output=True,
-                          text=True, timeout=120, env={**os.environ, "PYTHONPATH": str(ROOT)})
-    assert done.returncode == 0, done.stderr
-    assert "encoder alone" in done.stdout and "project smoother" in done.stdout
+    done = run_example("reproduce_paper.py", "--runs", "1", "--out", out)
+    assert "encoder alone" in done.out and "project smoother" in done.out
     table = json.loads(out.read_text())
     pos = table["position_std_m"]
     # The paper's ordering: raw >= FIR > velocity-corrected > paper KF > encoder alone,
