@@ -20,8 +20,10 @@ system-deps:
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 
+# Every test, on every core (pytest-xdist; a module's tests stay on one worker, so its
+# module-scoped fixtures are built once).
 test: $(STAMP) system-deps lint
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto --dist loadscope
 
 demo: $(STAMP)
 	$(PY) -m hexapod demo --out demo-output

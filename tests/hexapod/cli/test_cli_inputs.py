@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pandas
 import pytest
 
 from estimation.sensors.accelerometer import AccelerometerSpec, acceleration_to_volts
@@ -207,19 +208,19 @@ def test_simulate_rejects_a_negative_dwell(tmp_path: Path, cli) -> None:  # type
 
 
 def _load_everywhere(path: Path, names: list[str]) -> None:
+    """``path`` opens with the csv module, numpy and pandas, all reading the same last row."""
     with path.open(newline="") as handle:
         rows = list(csv.DictReader(handle))
-    assert list(rows[0]) == names and all(float(rows[-1][n]) == float(rows[-1][n]) or True
-                                          for n in names)
+    assert list(rows[0]) == names
+    last = np.array([float(rows[-1][n]) for n in names])
+    assert np.all(np.isfinite(last)), dict(zip(names, last, strict=True))
     array = np.genfromtxt(path, names=True, delimiter=",")
     assert list(array.dtype.names) == names and array.shape == (len(rows),)
+    np.testing.assert_array_equal([array[-1][n] for n in names], last)
     assert np.loadtxt(path, delimiter=",", skiprows=1).shape == (len(rows), len(names))
-    try:
-        import pandas
-    except ImportError:
-        return
     frame = pandas.read_csv(path)
     assert list(frame.columns) == names and len(frame) == len(rows)
+    np.testing.assert_array_equal(frame.iloc[-1].to_numpy(dtype=float), last)
 
 
 def test_simulate_and_estimate_outputs_open_with_standard_readers(
