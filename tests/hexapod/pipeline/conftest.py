@@ -1,4 +1,4 @@
-"""Fixtures of the pipeline tests: one FK solver and one short twin run per session."""
+"""Fixtures of the pipeline tests: one FK solver, one short twin run and its 20 laps per session."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from hexapod.io.recording import Recording
 from hexapod.model import Hexapod
 from hexapod.pipeline import EstimatorSettings
 from hexapod.twin.hexapod_twin import TwinRun, simulate_hexapod
@@ -34,6 +35,16 @@ def short_toolpath(hexapod: Hexapod, dt: float = 1e-4):  # type: ignore[no-untyp
 def short_run(hexapod: Hexapod, solver: ForwardSolver) -> TwinRun:
     """The twin along :func:`short_toolpath`, seed 3."""
     return simulate_hexapod(hexapod, short_toolpath(hexapod), seed=3, solver=solver)
+
+
+@pytest.fixture(scope="session")
+def laps_recording(short_run: TwinRun) -> Recording:
+    """20 laps of :func:`short_run`'s recording (it starts and ends at rest at home), 52 s at
+    1 kHz: long enough for the full filter's covariance to converge and be held."""
+    rec = short_run.recording
+    laps, n = 20, len(rec)
+    return Recording(t=np.arange(laps * n) * rec.dt, encoders=np.tile(rec.encoders, (laps, 1)),
+                     accels=np.tile(rec.accels, (laps, 1)), source="laps")
 
 
 @pytest.fixture(scope="session")

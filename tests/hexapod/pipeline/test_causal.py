@@ -12,7 +12,7 @@ from hexapod.pipeline import EstimatorSettings, PoseEstimator
 from hexapod.pipeline import causal as causal_module
 from hexapod.pipeline.edge import recording_samples
 from hexapod.twin.hexapod_twin import TwinRun
-from kinematics import se3_to_xyzquat
+from kinematics import rt_to_xyzquat
 from kinematics.forward import ForwardSolver
 
 #: The issue's bar: batch equals the streaming loop to 1e-9 (relative; positions near
@@ -26,12 +26,18 @@ def _stream(est: PoseEstimator, rec: Recording) -> dict[str, np.ndarray]:
     est.set_dt(rec.dt)
     samples = recording_samples(est, rec)
     out = [est.step_sample(samples.sample(k)) for k in range(len(rec))]
-    return {"poses": np.array([se3_to_xyzquat(e.pose) for e in out]),
+    return {"poses": _xyzquat(out),
             "covariances": np.array([e.covariance for e in out]),
             "lengths": np.array([e.lengths for e in out]),
             "variances": np.array([np.diag(e.length_covariance) for e in out]),
             "nis": np.array([e.nis for e in out]),
             "flags": np.array([e.flags for e in out])}
+
+
+def _xyzquat(estimates: list) -> np.ndarray:
+    """The estimates' poses as XYZQUAT rows: ``se3_to_xyzquat`` of each, in one vectorised call."""
+    return rt_to_xyzquat(np.array([e.pose.rotation for e in estimates]),
+                         np.array([e.pose.translation for e in estimates]))
 
 
 def _assert_equal(batch, stream: dict[str, np.ndarray]) -> None:  # type: ignore[no-untyped-def]
@@ -94,16 +100,12 @@ def test_batch_equals_streaming_through_faults_gaps_and_a_wrong_model(
 
 def test_held_covariance_gives_the_streaming_numbers(monkeypatch: pytest.MonkeyPatch,
                                                      hexapod: Hexapod, solver: ForwardSolver,
-                                                     short_run: TwinRun,
+                                                     laps_recording: Recording,
                                                      told: EstimatorSettings) -> None:
     # 20 laps of the short run (it starts and ends at rest at home): the full
     # filter's covariance converges (its slowest state, the accelerometer bias, in
     # ~30 s) and the scan holds it.
-    rec = short_run.recording
-    laps = 20
-    n = len(rec)
-    long = Recording(t=np.arange(laps * n) * rec.dt, encoders=np.tile(rec.encoders, (laps, 1)),
-                     accels=np.tile(rec.accels, (laps, 1)), source="laps")
+    long = laps_recording
     held: list[int] = []
     original = causal_module._CausalPass._scan_run
 
@@ -171,7 +173,7 @@ def test_the_fast_step_gives_the_batch_numbers_and_still_refuses_bad_input(
     est.set_dt(rec.dt)
     steps = [est.step(float(rec.t[k]), rec.encoders[k], rec.accels[k]) for k in range(len(rec))]
     assert sum(fast) > 0.8 * len(rec)
-    stream = {"poses": np.array([se3_to_xyzquat(e.pose) for e in steps]),
+    stream = {"poses": _xyzquat(steps),
               "covariances": np.array([e.covariance for e in steps]),
               "lengths": np.array([e.lengths for e in steps]),
               "variances": np.array([np.diag(e.length_covariance) for e in steps]),

@@ -62,13 +62,9 @@ def test_compiled_smoother_equals_the_reference_across_breaks(
 
 
 def test_held_stretches_smooth_as_the_reference(hexapod: Hexapod, solver: ForwardSolver,
-                                                short_run: TwinRun,
+                                                laps_recording: Recording,
                                                 told: EstimatorSettings) -> None:
-    rec = short_run.recording
-    laps = 20  # the causal pass holds its covariance after ~30 s
-    n = len(rec)
-    long = Recording(t=np.arange(laps * n) * rec.dt, encoders=np.tile(rec.encoders, (laps, 1)),
-                     accels=np.tile(rec.accels, (laps, 1)))
+    long = laps_recording  # 20 laps: the causal pass holds its covariance after ~30 s
     history, F, c0 = _history(hexapod, solver, long, told.with_changes(faults=None))
     held = np.diff(history[1].index) == 0  # one stored covariance for a held stretch
     assert held.mean() > 0.2
