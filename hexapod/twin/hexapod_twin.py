@@ -39,7 +39,7 @@ from hexapod.errors import ConfigError, KinematicsError
 from hexapod.geometry import HexapodGeometry
 from hexapod.io.recording import Recording
 from hexapod.model import Hexapod
-from hexapod.twin.strut_bed import StrutBedSpec, drive_strut
+from hexapod.twin.strut_bed import StrutBedSpec, drive_struts
 from hexapod.twin.toolpath import MotionLimits, Trajectory, make_toolpath, tcp_to_platform
 from kinematics import rt_to_xyzquat, xyzquat_to_rt
 from kinematics.forward import ForwardSolver
@@ -224,8 +224,9 @@ def simulate_hexapod(
     temperature = np.empty((6, t.size))
     lengths, lengths_dot, lengths_ddot = np.empty((3, t.size, 6))
     encoders = np.empty((n, 6))
+    motors, _, ends, end_vs, end_as = drive_struts(spec.struts, L_cmd - L_home, dt)
     for i, strut in enumerate(spec.struts):
-        motor, _, end, end_v, end_a = drive_strut(strut, L_cmd[:, i] - L_home[i], dt)
+        motor, end, end_v, end_a = motors[:, i], ends[:, i], end_vs[:, i], end_as[:, i]
         temperature[i] = strut.temperature_start_c + strut.temperature_rate_k_per_s * t
         growth = strut.thermal_growth_m_per_k * (temperature[i] - temperature[i, 0])
         lengths[:, i] = L_home[i] + end + growth

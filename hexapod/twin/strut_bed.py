@@ -20,6 +20,7 @@ assumptions (see ``StrutBedSpec``).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -36,6 +37,7 @@ __all__ = [
     "StrutBedSpec",
     "backlash",
     "drive_strut",
+    "drive_struts",
     "move_command",
     "second_order_response",
     "simulate_strut_bed",
@@ -188,45 +190,54 @@ class StrutBedRun:
     moving: np.ndarray
 
 
-def second_order_response(u: np.ndarray, w: float, c: float, dt: float
+def second_order_response(u: np.ndarray, w: float | np.ndarray, c: float | np.ndarray, dt: float
                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Response of ``ÿ = w²(u - y) + c(u̇ - ẏ)`` from rest at ``u[0]``.
 
     ``u`` is taken piecewise linear between samples (its slope held over
     each step), which is exact for a sampled ramp; holding ``u`` itself
     would delay it by half a step, a lag of ``v·dt/2`` that a fast move
-    turns into a false deflection.
+    turns into a false deflection. ``u`` is ``(N,)``, or ``(N, S)`` for ``S``
+    independent systems side by side with ``w`` and ``c`` one per column;
+    each column's response is the one it would have alone, to the bit.
 
     Returns
     -------
     y, ẏ, u̇
-        Position, velocity and the input's slope at each sample.
+        Position, velocity and the input's slope at each sample, shaped as ``u``.
     """
-    u_dot = np.empty_like(u)
-    u_dot[:-1] = np.diff(u) / dt
+    columns = u.reshape(len(u), -1)
+    n, m = columns.shape
+    w, c = np.broadcast_to(w, (m,)), np.broadcast_to(c, (m,))
+    u_dot = np.empty_like(columns)
+    u_dot[:-1] = np.diff(columns, axis=0) / dt
     u_dot[-1] = 0.0
-    A = np.zeros((4, 4))
-    A[0, 1] = 1.0
-    A[1, :3] = -w * w, -c, w * w
-    A[1, 3], A[2, 3] = c, 1.0
-    Phi = expm(A * dt)
-    Ad, Bd = Phi[:3, :3], Phi[:3, 3]
-    # Row k of ``z`` is the step's input ``[y, ẏ, u]`` at sample k: the next row is
-    # ``Ad z_k + Bd u̇_k`` with its input re-anchored on the sample so rounding never
-    # accumulates. The loop calls one matrix-vector product (``Ad.dot`` and ``Ad @``
-    # reach the same BLAS gemv) and one addition a sample on preallocated rows: the
-    # same operations on the same numbers as building each input vector anew, so the
-    # same bits, in about half the time.
-    z = np.empty((len(u), 3))
-    z[0] = u[0], 0.0, u[0]
-    rows, forced = list(z), list(u_dot[:, None] * Bd)
-    samples = u.tolist()
-    product, add = Ad.dot, np.add
-    for k in range(len(u) - 1):
-        row = rows[k + 1]
-        add(product(rows[k]), forced[k], out=row)
-        row[2] = samples[k + 1]
-    return z[:, 0], z[:, 1], u_dot
+    Ad, Bd = np.empty((m, 3, 3)), np.empty((m, 3))
+    for j in range(m):
+        wj, cj = float(w[j]), float(c[j])
+        A = np.zeros((4, 4))
+        A[0, 1] = 1.0
+        A[1, :3] = -wj * wj, -cj, wj * wj
+        A[1, 3], A[2, 3] = cj, 1.0
+        Phi = expm(A * dt)
+        Ad[j], Bd[j] = Phi[:3, :3], Phi[:3, 3]
+    # z[k, j] is system j's step input [y, ẏ, u] at sample k (a 3×1 column): the next is
+    # Ad z + Bd u̇, with its input re-anchored on the sample so rounding never
+    # accumulates. One stacked matmul a sample calls the same BLAS matrix-vector
+    # product, on the same numbers, as a loop over the systems building each input
+    # vector anew: the same bits, without Python work per system.
+    z = np.empty((n, m, 3, 1))
+    z[0, :, 0, 0], z[0, :, 1, 0], z[0, :, 2, 0] = columns[0], 0.0, columns[0]
+    rows = list(z)
+    forced = list(u_dot[:, :, None, None] * Bd[None, :, :, None])
+    inputs, samples = list(z[:, :, 2, 0]), list(columns)
+    product = np.empty((m, 3, 1))
+    matmul, add = np.matmul, np.add
+    for k in range(n - 1):
+        add(matmul(Ad, rows[k], out=product), forced[k], out=rows[k + 1])
+        inputs[k + 1][...] = samples[k + 1]
+    return (z[:, :, 0, 0].reshape(u.shape), z[:, :, 1, 0].reshape(u.shape),
+            u_dot.reshape(u.shape))
 
 
 def backlash(drive: np.ndarray, width: float) -> np.ndarray:
@@ -246,25 +257,36 @@ def backlash(drive: np.ndarray, width: float) -> np.ndarray:
     return out
 
 
-def drive_strut(
-    spec: StrutBedSpec, command: np.ndarray, dt: float
+def drive_struts(
+    specs: Sequence[StrutBedSpec], commands: np.ndarray, dt: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The strut's drive chain for a stroke command ``(M,)`` [m] sampled every ``dt`` [s].
+    """The drive chains of struts ``specs`` for stroke commands ``(M, S)`` [m] every ``dt`` [s].
 
     Servo (second order, no feed-forward, so the motor lags the command) →
     ball screw with lead error → backlash → nut → structural mode between nut
     and strut end (base-excited second order). Returns ``(motor, nut, end,
-    end_velocity, end_acceleration)``, each ``(M,)`` in m, m/s, m/s².
-    Shared by the single-strut bed and the six-strut twin.
+    end_velocity, end_acceleration)``, each ``(M, S)`` in m, m/s, m/s²; column
+    ``j`` is strut ``j``'s chain alone (:func:`drive_strut`), to the bit: the
+    struts only share the time loop. Used by the single-strut bed and the six-strut twin.
     """
-    w_s = 2 * np.pi * spec.servo_bandwidth_hz
-    motor, _, _ = second_order_response(command, w_s, 2 * spec.servo_damping * w_s, dt)
-    nut = backlash(motor + lead_error(spec.encoder, motor), spec.backlash_m)
-    w = 2 * np.pi * spec.mode_frequency_hz
-    c = 2 * spec.mode_damping * w
+    w_s = np.array([2 * np.pi * spec.servo_bandwidth_hz for spec in specs])
+    c_s = np.array([2 * spec.servo_damping * w for spec, w in zip(specs, w_s, strict=True)])
+    motor, _, _ = second_order_response(commands, w_s, c_s, dt)
+    nut = np.empty_like(motor)
+    for j, spec in enumerate(specs):
+        nut[:, j] = backlash(motor[:, j] + lead_error(spec.encoder, motor[:, j]), spec.backlash_m)
+    w = np.array([2 * np.pi * spec.mode_frequency_hz for spec in specs])
+    c = np.array([2 * spec.mode_damping * wj for spec, wj in zip(specs, w, strict=True)])
     end, end_v, nut_v = second_order_response(nut, w, c, dt)
     end_a = w * w * (nut - end) + c * (nut_v - end_v)
     return motor, nut, end, end_v, end_a
+
+
+def drive_strut(
+    spec: StrutBedSpec, command: np.ndarray, dt: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One strut's :func:`drive_struts` for a stroke command ``(M,)``; each output ``(M,)``."""
+    return tuple(a[:, 0] for a in drive_struts([spec], command[:, None], dt))  # type: ignore[return-value]
 
 
 def simulate_strut_bed(spec: StrutBedSpec, seed: int, *, accel_output: str = "m/s2"
