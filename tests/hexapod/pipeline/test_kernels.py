@@ -105,11 +105,10 @@ def test_compiled_step_equals_numpy_step(monkeypatch: pytest.MonkeyPatch, hexapo
     _assert_same(reference, fast)
 
 
-@pytest.mark.filterwarnings("ignore:PoseEstimator. no identified")
-@pytest.mark.parametrize("units", ["V", "g"])
-def test_compiled_equals_numpy_on_another_machine(units: str, toolpath_of) -> None:  # type: ignore[no-untyped-def]
-    # A machine unlike the default (radii, pair angles, height, TCP offset),
-    # six different strut models, accelerometers read in V or g, and a jittered clock.
+@pytest.fixture(scope="module")
+def another_machine(toolpath_of) -> tuple[Hexapod, Recording]:  # type: ignore[no-untyped-def]
+    """A machine unlike the default (radii, pair angles, height, TCP offset) and the first
+    900 samples of its twin along the short toolpath (seed 5)."""
     geometry = HexapodGeometry.symmetric(
         base_radius=0.45, platform_radius=0.28, base_pair_angle=24.0, platform_pair_angle=14.0,
         home_height=0.85, length_min=0.65, length_max=1.25, base_cone=30.0, platform_cone=40.0,
@@ -117,7 +116,16 @@ def test_compiled_equals_numpy_on_another_machine(units: str, toolpath_of) -> No
     hexapod = Hexapod.from_geometry(geometry)
     solver = ForwardSolver.from_model(hexapod.model, home=geometry.home_pose)
     run = simulate_hexapod(hexapod, toolpath_of(hexapod), seed=5, solver=solver)
-    rec = run.recording.slice(0, 900)
+    return hexapod, run.recording.slice(0, 900)
+
+
+@pytest.mark.filterwarnings("ignore:PoseEstimator. no identified")
+@pytest.mark.parametrize("units", ["V", "g"])
+def test_compiled_equals_numpy_on_another_machine(units: str, another_machine) -> None:  # type: ignore[no-untyped-def]
+    # Another machine, six different strut models, accelerometers read in V or g, and a
+    # jittered clock.
+    hexapod, rec = another_machine
+    solver = ForwardSolver.from_model(hexapod.model, home=hexapod.geometry.home_pose)
     rng = np.random.default_rng(2)
     t = rec.t + rng.uniform(-0.03, 0.03, len(rec)) * rec.dt
     settings = EstimatorSettings(accel_units=units)
