@@ -20,10 +20,11 @@ system-deps:
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 
-# Every test, on every core (pytest-xdist; a module's tests stay on one worker, so its
-# module-scoped fixtures are built once).
+# Every test, on every core (pytest-xdist): each worker takes an even share in collection
+# order, so a module's tests mostly stay together, and an idle worker takes over the tail
+# of a busy one's share.
 test: $(STAMP) system-deps lint
-	$(PY) -m pytest -q -n auto --dist loadscope
+	$(PY) -m pytest -q -n auto --dist worksteal
 
 demo: $(STAMP)
 	$(PY) -m hexapod demo --out demo-output
