@@ -36,8 +36,17 @@ from estimation.identification.frequency import (
     transmissibility,
 )
 
-__all__ = ["CONTRADICTION", "DEFAULT_MODE_RANGE_HZ", "HELD_OUT_MARGIN", "ModeSelection", "ResponseHalves",
-           "mode_rejection", "response_misfit", "select_mode"]
+__all__ = [
+    "DEFAULT_MODE_RANGE_HZ",
+    "HELD_OUT_MARGIN",
+    "LOCAL_BAND",
+    "ModeSelection",
+    "ResponseHalves",
+    "local_band",
+    "mode_rejection",
+    "response_misfit",
+    "select_mode",
+]
 
 #: The default physically stated range of a strut's axial mode [Hz]: wide (any strut a
 #: machine tool, positioning or simulator hexapod carries sits above 10 Hz; the upper
@@ -45,11 +54,8 @@ __all__ = ["CONTRADICTION", "DEFAULT_MODE_RANGE_HZ", "HELD_OUT_MARGIN", "ModeSel
 DEFAULT_MODE_RANGE_HZ = (10.0, 10000.0)
 #: A mode is accepted when its held-out misfit is at most this fraction of a rigid strut's.
 HELD_OUT_MARGIN = 0.85
-#: A proposed mode (the likelihood fit's) is refused when its held-out misfit exceeds this
-#: multiple of a rigid strut's: it predicts a response the recording contradicts. Looser
-#: than :data:`HELD_OUT_MARGIN`, because a screw's lead error, seen by the accelerometer at
-#: speed/lead Hz and not by the encoder, spoils the measured response of a correct mode too.
-CONTRADICTION = 2.0
+#: The band around a mode where its response is judged, as multiples of its frequency.
+LOCAL_BAND = (0.6, 1.5)
 #: Relative distance from the edge of the range within which a mode counts as at the edge.
 EDGE = 0.03
 #: Largest relative std of the mode frequency that still counts as identified.
@@ -109,24 +115,43 @@ class _Response:
 
 
 def response_misfit(response: _Response, frequency_hz: float, damping: float,
-                    sensor: np.ndarray | None = None) -> float:
+                    sensor: np.ndarray | None = None, band: np.ndarray | None = None) -> float:
     """χ² of the transmissibility of ``(frequency_hz, damping)`` against ``response``
-    (``frequency_hz = inf``: a rigid strut, the sensor's response alone)."""
+    (``frequency_hz = inf``: a rigid strut, the sensor's response alone), over the
+    bins ``band`` ``(F,)`` bool (default all)."""
     sensor = np.ones(response.freq.shape, complex) if sensor is None else sensor
     model = sensor if not np.isfinite(frequency_hz) else transmissibility(
         response.freq, frequency_hz, damping) * sensor
     r = response.residual(model)
+    if band is not None:
+        r = r[np.tile(band, 2)]
     return float(r @ r)
+
+
+def local_band(freq_hz: np.ndarray, frequency_hz: float) -> np.ndarray:
+    """Bins ``(F,)`` of ``freq_hz`` where a mode at ``frequency_hz`` shows (:data:`LOCAL_BAND`)."""
+    return (freq_hz >= LOCAL_BAND[0] * frequency_hz) & (freq_hz <= LOCAL_BAND[1] * frequency_hz)
 
 
 def _fit(response: _Response, sensor: np.ndarray, start_hz: float, start_damping: float,
          range_hz: tuple[float, float]) -> tuple[float, float, float, float, float]:
-    """Least-squares transmissibility fit: ``(f, ζ, std f, std ζ, χ²)``."""
-    lo, hi = range_hz
+    """Least-squares transmissibility fit around ``start_hz``: ``(f, ζ, std f, std ζ, χ²)``.
+
+    Fitted on the start's local band, the frequency kept inside it, so a
+    peak elsewhere (a lead error's) cannot pull the fit away from this one.
+    """
+    band = local_band(response.freq, start_hz)
+    band2 = np.tile(band, 2)
+    if band.sum() < 3:
+        return start_hz, start_damping, np.inf, np.inf, np.inf
+    lo = max(range_hz[0], LOCAL_BAND[0] * start_hz / 0.9)
+    hi = min(range_hz[1], LOCAL_BAND[1] * start_hz * 0.9)
+    if not lo < hi:
+        return start_hz, start_damping, np.inf, np.inf, np.inf
 
     def fun(theta: np.ndarray) -> np.ndarray:
         f, zeta = np.exp(theta)
-        return response.residual(transmissibility(response.freq, f, zeta) * sensor)
+        return response.residual(transmissibility(response.freq, f, zeta) * sensor)[band2]
 
     x0 = np.log([np.clip(start_hz, lo * 1.001, hi * 0.999), np.clip(start_damping, 0.0021, 0.49)])
     sol = least_squares(fun, x0, bounds=(np.log([lo, 0.002]), np.log([hi, 0.5])), x_scale=0.1)
@@ -143,14 +168,19 @@ def _fit(response: _Response, sensor: np.ndarray, start_hz: float, start_damping
     return float(f), float(zeta), float(f_std), float(z_std), chi2
 
 
+#: Log-spaced starts of the response fit over the mode range, besides the peaks.
+N_STARTS = 16
+
+
 def _starts(response: _Response, range_hz: tuple[float, float],
             extra_hz: tuple[float, ...]) -> list[tuple[float, float]]:
     lo, hi = range_hz
     guess = mode_guess(response.freq, response.H, np.ones_like(response.sigma), band_hz=range_hz)
     starts = [(guess.frequency_hz, guess.damping)]
-    for f in (guess.frequency_hz / 2, guess.frequency_hz * 2, *extra_hz):
-        starts.append((f, 0.03))
-    return [(f, z) for f, z in starts if lo < f < hi]
+    for f in (guess.frequency_hz / 2, guess.frequency_hz * 2, *extra_hz,
+              *np.geomspace(lo, hi, N_STARTS)):
+        starts.append((float(f), 0.03))
+    return [(f, z) for f, z in starts if lo <= f <= hi]
 
 
 @dataclass(frozen=True)
@@ -190,19 +220,33 @@ class ResponseHalves:
         return self.range_hz[0] < self.range_hz[1] and min(h.freq.size for h in self.halves) >= 4
 
     def misfit(self, frequency_hz: float, damping: float) -> tuple[float, float]:
-        """Misfit of the mode on each half, as a fraction of a rigid strut's there."""
-        return tuple(response_misfit(h, frequency_hz, damping, s)
-                     / max(response_misfit(h, np.inf, 0.0, s), 1e-300)
-                     for h, s in zip(self.halves, self.sensors, strict=True))  # type: ignore[return-value]
+        """Misfit of the mode on each half, as a fraction of a rigid strut's there.
+
+        Judged where a mode shows, around it (:data:`LOCAL_BAND` × its
+        frequency): far above a mode the strut end is driven by what the
+        encoder does not see (the nut's lead error at speed/lead Hz), which no
+        mode explains and which would otherwise decide between them.
+        """
+        out = []
+        for h, s in zip(self.halves, self.sensors, strict=True):
+            band = local_band(h.freq, frequency_hz)
+            if band.sum() < 3:
+                out.append(np.inf)
+                continue
+            rigid = response_misfit(h, np.inf, 0.0, s, band)
+            out.append(response_misfit(h, frequency_hz, damping, s, band) / max(rigid, 1e-300))
+        return (float(out[0]), float(out[1]))
 
 
 def select_mode(halves: ResponseHalves, *, candidates_hz: tuple[float, ...] = ()) -> ModeSelection:
     """The structural mode of one strut from its measured frequency response.
 
-    Each half's response is fitted (from its peak, the peak's sub- and
-    super-harmonic and ``candidates_hz``); the fit of each half is scored on
-    the other; the values come from the whole recording's response started at
-    the better-validated fit.
+    Each half's response is fitted around each start (its peak, the peak's
+    sub- and super-harmonic, ``candidates_hz`` and a log-spaced grid over the
+    range); every fit of one half is scored on the other half (held-out), and
+    the best survives. The better-validated half's fit must pass
+    :func:`mode_rejection`; the whole recording's response, fitted from it,
+    gives the values and must agree with it within 10 %.
 
     Parameters
     ----------
@@ -223,35 +267,41 @@ def select_mode(halves: ResponseHalves, *, candidates_hz: tuple[float, ...] = ()
                              f"[{lo:.3g}, {hi:.3g}] Hz")
     fits = []
     for i, (resp, sensor) in enumerate(zip(halves.halves, halves.sensors, strict=True)):
-        best = None
+        # Each start's fit on this half competes on the other half: held-out.
+        best, best_score = None, np.inf
         for start in _starts(resp, (lo, hi), candidates_hz):
             fit = _fit(resp, sensor, *start, (lo, hi))
-            if best is None or fit[4] < best[4]:
-                best = fit
+            if not np.isfinite(fit[4]):
+                continue
+            score = halves.misfit(fit[0], fit[1])[1 - i]
+            if score < best_score:
+                best, best_score = fit, score
         if best is None:
             return ModeSelection(False, np.nan, np.nan, np.inf, np.inf, none,
                                  f"no peak of the response inside [{lo:.3g}, {hi:.3g}] Hz")
-        fits.append((best, halves.misfit(best[0], best[1])[1 - i]))
+        fits.append((best, best_score))
     held_out = (float(fits[0][1]), float(fits[1][1]))
-    start = min(fits, key=lambda fv: fv[1])[0]
-    f, zeta, f_std, z_std, _ = _fit(halves.whole, halves.whole_sensor, start[0], start[1], (lo, hi))
-    fa, fb = fits[0][0][0], fits[1][0][0]
-    reason = mode_rejection(f, f_std, held_out, halves.range_hz)
-    if not reason and abs(fa - fb) > max(0.1 * f, 3.0 * f_std):
-        reason = f"the two halves disagree ({fa:.3g} vs {fb:.3g} Hz)"
+    # The better-validated half's fit leads; the whole recording refines it and must agree.
+    reason = ""
+    for start, score in sorted(fits, key=lambda fv: fv[1]):
+        f, zeta, f_std, z_std, _ = _fit(halves.whole, halves.whole_sensor, start[0], start[1],
+                                        (lo, hi))
+        reason = mode_rejection(f, f_std, (score, score), halves.range_hz)
+        if not reason and abs(f - start[0]) > 0.1 * f:
+            reason = f"the whole recording ({f:.3g} Hz) disagrees with its half ({start[0]:.3g} Hz)"
+        if not reason:
+            break
     return ModeSelection(not reason, f, zeta, f_std, z_std, held_out, reason)
 
 
 def mode_rejection(frequency_hz: float, frequency_std: float, held_out: tuple[float, float],
-                   range_hz: tuple[float, float], *, limit: float = HELD_OUT_MARGIN) -> str:
+                   range_hz: tuple[float, float]) -> str:
     """Why a mode is not accepted ("" when it is): held-out misfit, range, constraint.
 
-    The one rule for every candidate, whichever fit proposed it; ``limit`` is
-    the held-out misfit allowed, as a fraction of a rigid strut's
-    (:data:`HELD_OUT_MARGIN` for the response's own mode, :data:`CONTRADICTION`
-    for the likelihood fit's).
+    The one rule for every candidate, whichever fit proposed it.
     """
     lo, hi = range_hz
+    limit = HELD_OUT_MARGIN
     if not max(held_out) <= limit:
         return (f"the mode at {frequency_hz:.3g} Hz does not explain the response of the part "
                 f"of the recording it was not fitted on (misfit {max(held_out):.2f} of a rigid "
