@@ -39,7 +39,7 @@ from scipy.ndimage import maximum_filter1d
 
 from estimation.errors import ConfigError
 
-__all__ = ["GuardSpec", "StreamingGuard", "guard_departure"]
+__all__ = ["GuardResult", "GuardSpec", "StreamingGuard", "allowance", "guard_departure"]
 
 
 @dataclass(frozen=True)
@@ -87,11 +87,22 @@ class GuardSpec:
         """Samples in the envelope's window at sample period ``dt`` [s]."""
         return max(1, round(self.window_periods / (self.floor_hz * dt)))
 
+    @property
+    def random_m(self) -> float:
+        """The allowance for the random parts, ``n_σ · √(nut_std² + noise²)`` [m]."""
+        return self.n_sigma * math.hypot(self.nut_std_m, self.noise_std_m)
+
     def bound(self, envelope: np.ndarray) -> np.ndarray:
         """``B`` [m] for the acceleration envelope ``envelope`` [m/s²] (any shape)."""
-        w = 2.0 * math.pi * self.floor_hz
-        random = self.n_sigma * math.hypot(self.nut_std_m, self.noise_std_m)
-        return (1.0 + 2.0 * self.damping) * envelope / (w * w) + self.play_m + random
+        return allowance(envelope, self.floor_hz, self.damping, self.play_m, self.random_m)
+
+
+def allowance(envelope: np.ndarray, floor_hz: float, damping: float, play_m: np.ndarray | float,
+              random_m: np.ndarray | float) -> np.ndarray:
+    """``B = (1 + 2ζ) · envelope / (2π floor)² + play + random`` [m], broadcast (the one formula
+    of the guard, for one strut or six)."""
+    w = 2.0 * math.pi * floor_hz
+    return (1.0 + 2.0 * damping) * envelope / (w * w) + play_m + random_m
 
 
 @dataclass(frozen=True)
@@ -106,32 +117,40 @@ class GuardResult:
         The physical allowance ``B`` [m].
     active
         True where the guard clipped the departure.
+    history
+        The last ``|a|`` values the next piece's envelope needs (``window - 1`` at most).
     """
 
     departure: np.ndarray
     bound: np.ndarray
     active: np.ndarray
+    history: np.ndarray
 
 
 def guard_departure(departure_m: np.ndarray, accel_m_s2: np.ndarray, dt: float,
-                    spec: GuardSpec) -> GuardResult:
+                    spec: GuardSpec, history: np.ndarray | None = None) -> GuardResult:
     """Clip the fused-minus-encoder departure ``(N,)`` [m] to what the physics allows.
 
     ``accel_m_s2`` ``(N,)``: the strut end's acceleration along the strut
-    [m/s²] (bias and gravity removed; NaN where unknown: the envelope then
-    holds the window's largest known value, or, with none, the departure is
-    clipped to the nut's allowance). Pure; equal to :class:`StreamingGuard`.
+    [m/s²] (bias and gravity removed; NaN where unknown counts as 0 in the
+    envelope). ``history``: the ``|a|`` of the samples before these (the
+    previous call's :attr:`GuardResult.history`), so a recording guarded in
+    pieces decides as one. Pure; equal to :class:`StreamingGuard`.
     """
     d = np.asarray(departure_m, dtype=float)
     a = np.abs(np.asarray(accel_m_s2, dtype=float))
     a = np.where(np.isfinite(a), a, 0.0)
     w = spec.window(dt)
+    past = np.zeros(0) if history is None else np.asarray(history, dtype=float)[-(w - 1):] \
+        if w > 1 else np.zeros(0)
+    full = np.concatenate([past, a])
     # Causal sliding maximum over the last w samples (this one included).
-    env = maximum_filter1d(a, size=w, origin=(w - 1) // 2, mode="constant", cval=0.0)
+    env = maximum_filter1d(full, size=w, origin=(w - 1) // 2, mode="constant", cval=0.0)[past.size:]
     bound = spec.bound(env)
-    clipped = np.clip(d, -bound, bound)
-    active = np.abs(d) > bound
-    return GuardResult(np.where(np.isfinite(d), clipped, d), bound, active & np.isfinite(d))
+    active = (np.abs(d) > bound) & np.isfinite(d)
+    clipped = np.where(active, np.copysign(bound, d), d)
+    return GuardResult(clipped, bound, active, full[max(full.size - (w - 1), 0):] if w > 1
+                       else np.zeros(0))
 
 
 class StreamingGuard:

@@ -355,19 +355,23 @@ def guard_fused(fused: FusedStrut, encoder_m: ArrayLike, accel_m_s2: ArrayLike,
     encoder``, with the accelerometer ``(N,)`` [m/s²] less its first-rest mean
     (its bias and gravity) as the strut end's acceleration. Rows where the
     guard acts are flagged ``guarded`` and ``model_mismatch``; their position
-    std is at least the allowance over ``n_sigma`` (the truth is within it of
-    the encoder). Velocity and acceleration are the filter's.
+    variance grows by the square of what the guard removed (no jump at the bound).
+    Velocity and acceleration are the filter's.
     """
     enc = np.asarray(encoder_m, dtype=float)
     acc = np.asarray(accel_m_s2, dtype=float)
     dt = float(np.median(np.diff(fused.t)))
     strut_end = acc - _first_rest_mean(fused.t, enc, acc)
-    result = guard_departure(fused.position - enc, strut_end, dt, spec)
+    # A missing or rejected encoder reading is no reference to hold the estimate to.
+    distrusted = (fused.flags & (FLAGS["encoder_missing"] | FLAGS["encoder_gated"])) != 0
+    result = guard_departure(np.where(distrusted, np.nan, fused.position - enc), strut_end, dt,
+                             spec)
     on = result.active
     if not on.any():
         return fused
     flags = fused.flags.copy()
     flags[on] |= FLAGS["guarded"] | FLAGS["model_mismatch"]
     position = np.where(on, enc + result.departure, fused.position)
-    std = np.where(on, np.maximum(fused.position_std, result.bound / spec.n_sigma), fused.position_std)
+    excess = np.where(on, np.abs(fused.position - enc) - result.bound, 0.0)
+    std = np.sqrt(fused.position_std**2 + excess**2)
     return replace(fused, position=position, position_std=std, flags=flags)

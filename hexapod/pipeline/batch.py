@@ -27,6 +27,7 @@ from hexapod.io.recording import Recording
 from hexapod.io.results import PoseFlag
 from hexapod.pipeline.causal import CausalArrays, causal_chunks, causal_pass
 from hexapod.pipeline.edge import RecordingSamples, recording_samples
+from hexapod.pipeline.guard import StrutGuards, guard_trajectory
 from hexapod.pipeline.prepass import ACCEL_FAULTS, encoder_steps, prepass
 from hexapod.pipeline.results import EstimatedTrajectory
 from hexapod.pipeline.smoothing import smooth_history
@@ -166,15 +167,29 @@ def run_recording(
         if bar is not None:
             bar.close()
     causal = _trajectory(estimator, recording.t, out, faults)
+    accels = _guard_accels(estimator, recording)
+    guarded = guard_trajectory(StrutGuards(estimator.hexapod.geometry, estimator.settings,
+                                           estimator.dt), causal, recording.encoders, accels,
+                               estimator.solver)
     if not smooth:
-        return causal, None
+        return guarded, None
     assert out.history is not None
     C_pos = estimator.context.model(estimator.dt).C[:, 0]
     assert out.covariance_history is not None
     x_s, variances_s = smooth_history(out.history, out.covariance_history, F_table, C_pos)
     del out  # the history (10 kB a sample) is not needed any more
     lengths_s = np.einsum("ij,kij->ki", C_pos, x_s)
-    return causal, _smoothed_poses(estimator, recording, causal, lengths_s, variances_s)
+    smoothed = _smoothed_poses(estimator, recording, causal, lengths_s, variances_s)
+    return guarded, guard_trajectory(StrutGuards(estimator.hexapod.geometry, estimator.settings,
+                                                 estimator.dt), smoothed, recording.encoders,
+                                     accels, estimator.solver)
+
+
+def _guard_accels(estimator: PoseEstimator, recording: Recording) -> np.ndarray:
+    """The recording's accelerometers in m/s² as the guard reads them (NaN where saturated),
+    the same conversion as a streamed sample's."""
+    acc, saturated = estimator.accelerations(recording.accels, recording.temperatures)
+    return np.where(saturated, np.nan, acc)
 
 
 def run_recording_chunks(estimator: PoseEstimator, recording: Recording, chunk: int, *,
@@ -187,12 +202,16 @@ def run_recording_chunks(estimator: PoseEstimator, recording: Recording, chunk: 
     recording, samples, faults = prepare_recording(estimator, recording, progress=progress,
                                                    identify=identify)
     bar = _progress(len(recording), progress)
+    accels = _guard_accels(estimator, recording)
+    guards = StrutGuards(estimator.hexapod.geometry, estimator.settings, estimator.dt)
     try:
         for start, out in causal_chunks(estimator, samples, chunk, bar=bar,
                                         on_first=lambda: check_accel_units(estimator, recording)):
-            t = recording.t[start:start + len(out.flags)]
-            yield _trajectory(estimator, t, out, None if faults is None
-                              else faults.window(start, start + len(t)))
+            stop = start + len(out.flags)
+            piece = _trajectory(estimator, recording.t[start:stop], out, None if faults is None
+                                else faults.window(start, stop))
+            yield guard_trajectory(guards, piece, recording.encoders[start:stop],
+                                   accels[start:stop], estimator.solver)
     finally:
         if bar is not None:
             bar.close()

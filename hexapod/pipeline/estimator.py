@@ -25,6 +25,7 @@ from hexapod.encoder_corrections import EncoderCorrections
 from hexapod.io.recording import Recording
 from hexapod.io.results import PoseFlag
 from hexapod.model import Hexapod
+from hexapod.pipeline.guard import StrutGuards
 from hexapod.pipeline.kernels.compiled_step import (
     CompiledStep,
     build_compiled_step,
@@ -173,6 +174,7 @@ class PoseEstimator:
         # The longest step that does not restart the filters [s].
         self._gap = self.settings.max_gap_factor * self.dt
         self.monitor = ModelMonitor(self.settings, self.dt)
+        self.guards = StrutGuards(self.hexapod.geometry, self.settings, self.dt)
         if keep is None:
             self.reset()
 
@@ -180,6 +182,7 @@ class PoseEstimator:
         """Forget the state: the next :meth:`step` starts the filters afresh."""
         self.state = EstimatorState(self.context.n)
         self.monitor.reset(self.state)
+        self.guards.reset()
 
     # ------------------------------------------------------------------ the edge
     def accelerations(self, accels: np.ndarray, temperatures: np.ndarray | None
@@ -283,7 +286,8 @@ class PoseEstimator:
                                     self._time_flags(t)[1])
             if out is not None:
                 self.state, estimate = out
-                return self.monitor.observe(self.state, estimate)
+                return self.guards.step(self.monitor.observe(self.state, estimate), encoders,
+                                        accels, self.solver)
         sample = self.sample(t, encoders, accels, temperatures)
         if not self.settings.identified and not self._warned:
             self._warned = True
@@ -304,7 +308,9 @@ class PoseEstimator:
         self.state, estimate = out
         if sample.nut is not None:
             self.state.encoder_nut = sample.nut
-        return self.monitor.observe(self.state, estimate)
+        accels = np.where(sample.saturated, np.nan, sample.accels)
+        return self.guards.step(self.monitor.observe(self.state, estimate), sample.encoders,
+                                accels, self.solver)
 
     def _compiled_kernel(self) -> CompiledStep | None:
         """The compiled step (built at the first call that could use it), or None."""
