@@ -12,7 +12,7 @@ of arithmetic. Here the same pass is split:
    accelerometer usable, no model mismatch, one step length) go through
    :class:`~hexapod.pipeline.kernels.scan.CompiledScan`, which stops at the
    first sample the compiled step declines; that sample, and every other, takes
-   :meth:`PoseEstimator.step_sample` (the numpy step, the monitor) exactly as
+   :meth:`PoseEstimator.filter_sample` (the numpy step, the monitor) exactly as
    a stream would;
 3. the consistency monitor judges the scanned samples at its own period; when
    a judgement finds a mismatch, the scan is re-run up to that sample and the
@@ -225,7 +225,7 @@ class _CausalPass:
         estimator, out = self.estimator, self.out
         self.held = None  # the numpy step may move the covariance
         sample = self.samples.sample(k)
-        est = estimator.step_sample(sample)
+        est = estimator.filter_sample(sample)
         state = estimator.state
         i = k - self.base
         out.platform[i] = state.pose

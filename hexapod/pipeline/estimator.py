@@ -297,7 +297,14 @@ class PoseEstimator:
         return self.step_sample(sample)
 
     def step_sample(self, sample: Sample) -> PoseEstimate:
-        """Fuse one checked :class:`Sample` (from :meth:`sample`)."""
+        """Fuse one checked :class:`Sample` (from :meth:`sample`), guarded."""
+        estimate = self.filter_sample(sample)
+        accels = np.where(sample.saturated, np.nan, sample.accels)
+        return self.guards.step(estimate, sample.encoders, accels, self.solver)
+
+    def filter_sample(self, sample: Sample) -> PoseEstimate:
+        """The filters' and the monitor's estimate of one checked :class:`Sample`, before the
+        guard (the batch pass guards a whole run at once)."""
         out = None
         if self._kernel is not False and self.state.started:
             kernel = self._compiled_kernel()
@@ -308,9 +315,7 @@ class PoseEstimator:
         self.state, estimate = out
         if sample.nut is not None:
             self.state.encoder_nut = sample.nut
-        accels = np.where(sample.saturated, np.nan, sample.accels)
-        return self.guards.step(self.monitor.observe(self.state, estimate), sample.encoders,
-                                accels, self.solver)
+        return self.monitor.observe(self.state, estimate)
 
     def _compiled_kernel(self) -> CompiledStep | None:
         """The compiled step (built at the first call that could use it), or None."""
