@@ -92,17 +92,21 @@ class GuardSpec:
         """The allowance for the random parts, ``n_σ · √(nut_std² + noise²)`` [m]."""
         return self.n_sigma * math.hypot(self.nut_std_m, self.noise_std_m)
 
+    @property
+    def scale(self) -> float:
+        """``(1 + 2ζ) / (2π floor)²`` [s²]: the deflection allowed per m/s² of envelope."""
+        w = 2.0 * math.pi * self.floor_hz
+        return (1.0 + 2.0 * self.damping) / (w * w)
+
     def bound(self, envelope: np.ndarray) -> np.ndarray:
         """``B`` [m] for the acceleration envelope ``envelope`` [m/s²] (any shape)."""
-        return allowance(envelope, self.floor_hz, self.damping, self.play_m, self.random_m)
+        return allowance(envelope, self.scale, self.play_m + self.random_m)
 
 
-def allowance(envelope: np.ndarray, floor_hz: float, damping: float, play_m: np.ndarray | float,
-              random_m: np.ndarray | float) -> np.ndarray:
-    """``B = (1 + 2ζ) · envelope / (2π floor)² + play + random`` [m], broadcast (the one formula
-    of the guard, for one strut or six)."""
-    w = 2.0 * math.pi * floor_hz
-    return (1.0 + 2.0 * damping) * envelope / (w * w) + play_m + random_m
+def allowance(envelope: np.ndarray, scale: float, offset: np.ndarray | float) -> np.ndarray:
+    """``B = scale · envelope + offset`` [m] (:attr:`GuardSpec.scale`; ``offset`` = play +
+    random part), broadcast: the one formula of the guard, for one strut or six."""
+    return envelope * scale + offset
 
 
 @dataclass(frozen=True)

@@ -27,9 +27,9 @@ from scipy.ndimage import maximum_filter1d
 from estimation.consistency.guard import GuardSpec, allowance
 from hexapod.io.results import PoseFlag
 from hexapod.pipeline.results import EstimatedTrajectory, PoseEstimate, strut_flags_rows
-from kinematics import ik_jacobian, rt_to_xyzquat, strut_vectors, tcp_adjoint, xyzquat_to_rt
+from kinematics import ik_jacobian, rt_to_xyzquat, tcp_adjoint, xyzquat_to_rt
 from kinematics.covariance import linear_tcp_covariance
-from kinematics.strut_motion import coupling_from_rates
+from kinematics.strut_motion import GRAVITY_BASE
 
 if TYPE_CHECKING:
     from hexapod.geometry import HexapodGeometry
@@ -49,12 +49,14 @@ def guard_specs(settings: EstimatorSettings) -> tuple[GuardSpec, ...]:
                            noise_std_m=float(np.sqrt(f.r_encoder))) for f in settings.filters)
 
 
-def _gravity_coupling(geometry: HexapodGeometry, platform: np.ndarray) -> np.ndarray:
-    """``-u·g`` along each strut ``(..., 6)`` [m/s²] at platform poses ``(..., 7)``."""
-    s = strut_vectors(geometry.base_anchors, geometry.platform_anchors, platform)
-    L = np.sqrt((s * s).sum(axis=-1))
-    u = s / L[..., None]
-    return coupling_from_rates(L, u, np.zeros_like(u))
+def _gravity_coupling(anchors: tuple[np.ndarray, np.ndarray], R: np.ndarray, p: np.ndarray
+                      ) -> np.ndarray:
+    """``-u·g`` along each strut ``(..., 6)`` [m/s²] at platform rotations ``(..., 3, 3)`` and
+    positions ``(..., 3)``: :func:`~kinematics.strut_motion.coupling_from_rates` of a strut at
+    rest (``u̇ = 0``), the same arithmetic for a batch and for one stream sample."""
+    platform_anchors, base_anchors = anchors
+    s = platform_anchors @ np.swapaxes(R, -1, -2) + (p[..., None, :] - base_anchors)
+    return -(s @ GRAVITY_BASE) / np.sqrt((s * s).sum(axis=-1))
 
 
 class StrutGuards:
@@ -72,18 +74,20 @@ class StrutGuards:
 
     def __init__(self, geometry: HexapodGeometry, settings: EstimatorSettings, dt: float) -> None:
         self.geometry = geometry
+        #: ``(platform, base)`` anchors ``(6, 3)`` [m], for the gravity along each strut.
+        self.anchors = (np.ascontiguousarray(geometry.platform_anchors, dtype=float),
+                        np.ascontiguousarray(geometry.base_anchors, dtype=float))
         specs = guard_specs(settings)
         first = specs[0]
-        self.floor_hz, self.damping, self.n_sigma = first.floor_hz, first.damping, first.n_sigma
-        self.play = np.array([s.play_m for s in specs])
-        self.random = np.array([s.random_m for s in specs])
+        self.n_sigma, self.scale = first.n_sigma, first.scale
+        self.offset = np.array([s.play_m + s.random_m for s in specs])
         self.window = first.window(float(dt))
         self.reset()
 
     def reset(self) -> None:
         """Forget the envelope and the bias (a new stream or run)."""
-        #: ``|a|`` of the last ``window`` samples ``(window, 6)``, the newest last.
-        self.recent = np.zeros((self.window, 6))
+        #: ``|a|`` of the last ``window`` samples ``(6, window)``, the newest last.
+        self.recent = np.zeros((6, self.window))
         self.bias: np.ndarray | None = None
 
     def _strut_end(self, platform: np.ndarray, accels: np.ndarray, posed: np.ndarray
@@ -92,14 +96,14 @@ class StrutGuards:
         bias (0 where unknown and on rows not ``posed``)."""
         free = np.full(accels.shape, np.nan)
         if posed.any():
-            free[posed] = accels[posed] - _gravity_coupling(self.geometry, platform[posed])
+            R, p = xyzquat_to_rt(platform[posed])
+            free[posed] = accels[posed] - _gravity_coupling(self.anchors, R, p)
         if self.bias is None:
             first = np.flatnonzero(np.all(np.isfinite(free), axis=-1))
             if first.size == 0:
                 return np.zeros_like(free)
             self.bias = free[first[0]].copy()
-        a = np.abs(free - self.bias)
-        return np.where(np.isfinite(a), a, 0.0)
+        return np.fmax(np.abs(free - self.bias), 0.0)
 
     def judge(self, platform: np.ndarray, departures: np.ndarray, accels: np.ndarray,
               flags: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -111,16 +115,16 @@ class StrutGuards:
         a = self._strut_end(platform, accels, (flags & PoseFlag.NO_POSE) == 0)
         departures = np.where(((flags & UNJUDGED) == 0)[:, None], departures, np.nan)
         w = self.window
-        full = np.concatenate([self.recent[1:], a])
+        full = np.concatenate([self.recent[:, 1:].T, a])
         # Causal sliding maximum over the last w samples (this one included).
         env = maximum_filter1d(full, size=w, axis=0, origin=(w - 1) // 2, mode="constant",
                                cval=0.0)[w - 1:]
-        self.recent = full[-w:]
+        self.recent = np.ascontiguousarray(full[-w:].T)
         return self._decide(departures, env)
 
     def _decide(self, departures: np.ndarray, envelope: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        bound = allowance(envelope, self.floor_hz, self.damping, self.play, self.random)
+        bound = allowance(envelope, self.scale, self.offset)
         active = (np.abs(departures) > bound) & np.isfinite(departures)
         return np.where(active, np.copysign(bound, departures), departures), bound, active
 
@@ -128,16 +132,27 @@ class StrutGuards:
              solver: ForwardSolver) -> PoseEstimate:
         """One streaming estimate, guarded (unchanged when no strut departs too far)."""
         # A row without a pose counts as no acceleration, as in a batch.
-        platform = pin.SE3ToXYZQUAT(estimate.platform_pose)
-        a = self._strut_end(platform[None], accels[None], np.array([estimate.ok]))[0]
         recent = self.recent
-        recent[:-1] = recent[1:]
-        recent[-1] = a
+        recent[:, :-1] = recent[:, 1:]
+        if estimate.ok:
+            T = estimate.platform_pose
+            free = accels - _gravity_coupling(self.anchors, T.rotation, T.translation)
+            if self.bias is None and np.isfinite(free).all():
+                self.bias = free.copy()
+            if self.bias is not None:
+                recent[:, -1] = np.fmax(np.abs(free - self.bias), 0.0)
+            else:
+                recent[:, -1] = 0.0
+        else:
+            recent[:, -1] = 0.0
         if estimate.flags & UNJUDGED:
             return estimate
-        out, bound, active = self._decide(estimate.lengths - encoders, recent.max(axis=0))
-        if not active.any():
+        departures = estimate.lengths - encoders
+        envelope = recent.max(axis=1)
+        if not (np.abs(departures) > allowance(envelope, self.scale, self.offset)).any():
             return estimate
+        out, bound, active = self._decide(departures, envelope)
+        platform = pin.SE3ToXYZQUAT(estimate.platform_pose)
         variances = np.diag(estimate.length_covariance)[None].copy()
         excess = np.abs(estimate.lengths - encoders) - bound
         new_platform, tcp, cov, var, ok = _regather(self.geometry, solver, (encoders + out)[None],
