@@ -103,7 +103,8 @@ class GuardSpec:
         return allowance(envelope, self.scale, self.play_m + self.random_m)
 
 
-def allowance(envelope: np.ndarray, scale: float, offset: np.ndarray | float) -> np.ndarray:
+def allowance(envelope: np.ndarray, scale: np.ndarray | float, offset: np.ndarray | float
+              ) -> np.ndarray:
     """``B = scale · envelope + offset`` [m] (:attr:`GuardSpec.scale`; ``offset`` = play +
     random part), broadcast: the one formula of the guard, for one strut or six."""
     return envelope * scale + offset

@@ -110,7 +110,7 @@ def identify_recording(recording: StrutRecording, config: Config) -> StrutIdenti
 def _mode_range(config: Config) -> tuple[float, float]:
     from hexapod.pipeline.settings import EstimatorSettings
 
-    return EstimatorSettings.from_config(config).mode_range_hz
+    return EstimatorSettings.from_config(config).mode_range_hz[0]
 
 
 def guard_spec(config: Config, spec: StrutModelSpec) -> GuardSpec:

@@ -45,8 +45,9 @@ UNJUDGED = int(PoseFlag.NO_POSE | PoseFlag.ENCODER_REJECTED | PoseFlag.SENSOR_FA
 
 def guard_specs(settings: EstimatorSettings) -> tuple[GuardSpec, ...]:
     """The guard of each strut: the mode range's floor, its nut process and encoder noise."""
-    return tuple(GuardSpec(floor_hz=settings.mode_range_hz[0], nut_std_m=f.nut_std_m,
-                           noise_std_m=float(np.sqrt(f.r_encoder))) for f in settings.filters)
+    return tuple(GuardSpec(floor_hz=r[0], nut_std_m=f.nut_std_m,
+                           noise_std_m=float(np.sqrt(f.r_encoder)))
+                 for f, r in zip(settings.filters, settings.mode_range_hz, strict=True))
 
 
 def _gravity_coupling(anchors: tuple[np.ndarray, np.ndarray], R: np.ndarray, p: np.ndarray
@@ -79,9 +80,12 @@ class StrutGuards:
                         np.ascontiguousarray(geometry.base_anchors, dtype=float))
         specs = guard_specs(settings)
         first = specs[0]
-        self.n_sigma, self.scale = first.n_sigma, first.scale
+        self.n_sigma = first.n_sigma
+        self.scale = np.array([s.scale for s in specs])
         self.offset = np.array([s.play_m + s.random_m for s in specs])
-        self.window = first.window(float(dt))
+        # One window for all six: the softest floor's (a longer window's maximum is no smaller,
+        # so a stiffer strut's bound stays valid).
+        self.window = max(s.window(float(dt)) for s in specs)
         self.reset()
 
     def reset(self) -> None:

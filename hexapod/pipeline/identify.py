@@ -170,7 +170,7 @@ def identify_machine(
         for i in legs:
             struts.append(_identify_one(t, recording.encoders[:, i], corrected[:, i],
                                         settings.filters[i], recording.dt,
-                                        settings.mode_range_hz))
+                                        settings.mode_range_hz[i]))
     filters = tuple(_with_known(s.spec, p) for s, p in zip(struts, settings.filters, strict=True))
     source = f"identified on {recording.source}"
     return MachineIdentification(tuple(struts), settings.with_filters(filters, source),

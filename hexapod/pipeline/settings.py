@@ -110,9 +110,11 @@ class EstimatorSettings:
         A time step longer than this many nominal periods restarts the
         filters (flagged ``RESTART``) instead of predicting across it.
     mode_range_hz
-        ``(low, high)`` where a strut's axial mode may physically be [Hz]:
-        identification accepts no mode outside it, and the guard bounds a
-        strut's deflection by ``|a| / (2π low)²``.
+        Six ``(low, high)`` pairs (one may be given for all six): where each
+        strut's axial mode may physically be [Hz]. Identification accepts no
+        mode outside it, and the guard bounds the strut's deflection by
+        ``|a| / (2π low)²``. ``[estimator] mode_range_hz``, per strut
+        ``[estimator.strutN] mode_range_hz``.
     model_source
         Where the strut models come from: ``"conservative"`` (nobody
         identified them) or the identification's source.
@@ -137,7 +139,7 @@ class EstimatorSettings:
     filter_mode: str = _shipped("filter_mode")
     dt_tolerance: float = _shipped("dt_tolerance")
     max_gap_factor: float = _shipped("max_gap_factor")
-    mode_range_hz: tuple[float, float] = _shipped("mode_range_hz")
+    mode_range_hz: tuple[tuple[float, float], ...] = _shipped("mode_range_hz")
     model_source: str = _shipped("model_source")
     monitor: MonitorSpec | None = _shipped("monitor")  # noqa: RUF009 (a default_factory field)
     faults: FaultSpec | None = _shipped("faults")  # noqa: RUF009 (a default_factory field)
@@ -185,14 +187,7 @@ class EstimatorSettings:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and low <= value < high):
                 raise ConfigError(
                     f"EstimatorSettings.{name}: {value!r}; expected a number in [{low}, {high})")
-        try:
-            lo, hi = (float(v) for v in self.mode_range_hz)
-        except (TypeError, ValueError):
-            lo = hi = math.nan
-        if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
-            raise ConfigError(f"EstimatorSettings.mode_range_hz: {self.mode_range_hz!r}; expected "
-                              "[low, high] in Hz with 0 < low < high")
-        object.__setattr__(self, "mode_range_hz", (lo, hi))
+        object.__setattr__(self, "mode_range_hz", _mode_ranges(self.mode_range_hz))
         if self.monitor is not None and not isinstance(self.monitor, MonitorSpec):
             raise ConfigError(f"EstimatorSettings.monitor: {self.monitor!r}; expected a "
                               "MonitorSpec or None")
@@ -240,7 +235,7 @@ class EstimatorSettings:
         """
         first = self.filters[0]
         table: dict[str, Any] = {name: getattr(self, name) for name in _MACHINE_KEYS}
-        table["mode_range_hz"] = list(self.mode_range_hz)
+        table["mode_range_hz"] = list(self.mode_range_hz[0])
         if table["gate_probability"] is None:
             table["gate_probability"] = False
         table.update({name: getattr(first, name) for name in sorted(_SPEC_KEYS)})
@@ -251,6 +246,8 @@ class EstimatorSettings:
                 f.name: getattr(spec, f.name) for f in fields(spec) if getattr(spec, f.name) is not None}
         for i, spec in enumerate(self.filters[1:], start=2):
             diff = {k: getattr(spec, k) for k in sorted(_SPEC_KEYS) if getattr(spec, k) != getattr(first, k)}
+            if self.mode_range_hz[i - 1] != self.mode_range_hz[0]:
+                diff["mode_range_hz"] = list(self.mode_range_hz[i - 1])
             if diff:
                 table[f"strut{i}"] = diff
         return table
@@ -260,6 +257,28 @@ class EstimatorSettings:
 _MACHINE_KEYS: tuple[str, ...] = ("accel_units", "coupling", "gate_probability", "max_rejections",
                                   "initial_std_other", "warmup_s", "filter_mode", "dt_tolerance",
                                   "max_gap_factor", "mode_range_hz", "model_source")
+
+
+def _mode_ranges(value: object) -> tuple[tuple[float, float], ...]:
+    """Six ``(low, high)`` pairs [Hz] from one pair or six; ConfigError names the bad one."""
+    pairs = value
+    if isinstance(value, (list, tuple)) and len(value) == 2 and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+        pairs = (value,) * _N
+    if not (isinstance(pairs, (list, tuple)) and len(pairs) == _N):
+        raise ConfigError(f"EstimatorSettings.mode_range_hz: {value!r}; expected [low, high] in Hz "
+                          f"(or {_N} such pairs) with 0 < low < high")
+    out = []
+    for i, pair in enumerate(pairs, start=1):
+        try:
+            lo, hi = (float(v) for v in pair if not isinstance(v, bool))
+        except (TypeError, ValueError):
+            lo = hi = math.nan
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
+            raise ConfigError(f"EstimatorSettings.mode_range_hz (strut {i}): {pair!r}; expected "
+                              "[low, high] in Hz with 0 < low < high")
+        out.append((lo, hi))
+    return tuple(out)
 
 
 def _optional_spec(kind: type, table: Mapping[str, Any], where: str) -> Any:
@@ -308,7 +327,7 @@ def settings_values(config: Config) -> dict[str, Any]:
     if other is not None:
         values["initial_std_other"] = other
     shared = {k: table[k] for k in _SPEC_KEYS if k in table}
-    filters = []
+    filters, ranges = [], []
     for i in range(1, _N + 1):
         # The accelerometer's own response is the sensor's data sheet, not a tuning.
         sensor = config.accelerometers[i - 1]
@@ -318,15 +337,18 @@ def settings_values(config: Config) -> dict[str, Any]:
         where = f"estimator.strut{i}" if override else "estimator"
         if not isinstance(override, Mapping):
             raise ConfigError(f"estimator.strut{i}: {override!r}; expected a table of overrides")
-        bad = sorted(set(override) - _SPEC_KEYS)
+        bad = sorted(set(override) - _SPEC_KEYS - {"mode_range_hz"})
         if bad:
             raise ConfigError(f"estimator.strut{i}.{bad[0]}: unknown key; expected some of "
-                              f"{sorted(_SPEC_KEYS)}")
+                              f"{sorted(_SPEC_KEYS | {'mode_range_hz'})}")
+        ranges.append(override.get("mode_range_hz", table["mode_range_hz"]))
+        override = {k: v for k, v in override.items() if k != "mode_range_hz"}
         try:
             filters.append(StrutModelSpec(**{**response, **shared, **override}))
         except (ConfigError, TypeError, ValueError) as exc:
             raise ConfigError(f"{where}: {exc}") from exc
     values["filters"] = tuple(filters)
+    values["mode_range_hz"] = tuple(ranges)
     for name, kind in (("monitor", MonitorSpec), ("faults", FaultSpec)):
         values[name] = _optional_spec(kind, table.get(name, {}), f"estimator.{name}")
     values["accelerometers"] = tuple(config.accelerometers)

@@ -82,7 +82,25 @@ def test_to_table_round_trips_through_a_model_file(tmp_path: Path) -> None:
     assert EstimatorSettings.from_config(load_config(path)) == settings
 
 
+def test_mode_range_for_all_struts_and_per_strut(tmp_path: Path) -> None:
+    import tomllib
+
+    path = tmp_path / "machine.toml"
+    path.write_text("[estimator]\nmode_range_hz = [20.0, 400.0]\n"
+                    "[estimator.strut3]\nmode_range_hz = [40.0, 500.0]\n")
+    settings = EstimatorSettings.from_config(load_config(path))
+    assert settings.mode_range_hz == ((20.0, 400.0),) * 2 + ((40.0, 500.0),) + ((20.0, 400.0),) * 3
+    written = tmp_path / "again.toml"
+    written.write_text(tomli_w.dumps({"estimator": settings.to_table()}))
+    assert tomllib.loads(written.read_text())["estimator"]["strut3"] == {"mode_range_hz": [40.0, 500.0]}
+    assert EstimatorSettings.from_config(load_config(written)) == settings
+
+
 @pytest.mark.parametrize(("text", "message"), [
+    ("[estimator]\nmode_range_hz = [30.0, 20.0]\n",
+     r"estimator: EstimatorSettings.mode_range_hz \(strut 1\): \[30.0, 20.0\]; expected \[low, high\]"),
+    ("[estimator.strut4]\nmode_range_hz = [0.0, 20.0]\n",
+     r"mode_range_hz \(strut 4\): \[0.0, 20.0\]; expected \[low, high\] in Hz with 0 < low < high"),
     ("[estimator]\nmode_frequncy_hz = 3.0\n", r"estimator.mode_frequncy_hz: unknown key"),
     ("[estimator.strut7]\nmode_frequency_hz = 3.0\n", r"estimator.strut7: unknown key; strut tables"),
     ("[estimator.strut2]\nmode_frequency_hz = -3.0\n",
