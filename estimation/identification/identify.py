@@ -32,6 +32,7 @@ from estimation.identification.frequency import (
 )
 from estimation.identification.likelihood import innovation_log_likelihood, steady_innovations
 from estimation.identification.mode_selection import (
+    CONTRADICTION,
     DEFAULT_MODE_RANGE_HZ,
     ResponseHalves,
     mode_rejection,
@@ -317,7 +318,8 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
     f_rel = fit.log_std["mode_frequency_hz"]
     f_ml = fit.spec.mode_frequency_hz
     ml_reason = mode_rejection(f_ml, f_ml * float(np.expm1(f_rel)) if np.isfinite(f_rel) else np.inf,
-                               halves.misfit(f_ml, fit.spec.mode_damping), range_hz)
+                               halves.misfit(f_ml, fit.spec.mode_damping), range_hz,
+                               limit=CONTRADICTION)
     mode_note = "likelihood fit, checked on the held-out frequency response"
     selection = None
     if ml_reason:

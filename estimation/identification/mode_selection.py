@@ -37,6 +37,7 @@ from estimation.identification.frequency import (
 )
 
 __all__ = [
+    "CONTRADICTION",
     "DEFAULT_MODE_RANGE_HZ",
     "HELD_OUT_MARGIN",
     "LOCAL_BAND",
@@ -56,6 +57,11 @@ DEFAULT_MODE_RANGE_HZ = (10.0, 10000.0)
 HELD_OUT_MARGIN = 0.85
 #: The band around a mode where its response is judged, as multiples of its frequency.
 LOCAL_BAND = (0.6, 1.5)
+#: The likelihood fit's mode is refused only when its held-out misfit exceeds this multiple
+#: of a rigid strut's: the response contradicts it. Looser than :data:`HELD_OUT_MARGIN`,
+#: which the response's own mode must meet to replace it: the likelihood uses both channels
+#: and every sample, the response only what is coherent near the mode.
+CONTRADICTION = 2.0
 #: Relative distance from the edge of the range within which a mode counts as at the edge.
 EDGE = 0.03
 #: Largest relative std of the mode frequency that still counts as identified.
@@ -295,13 +301,14 @@ def select_mode(halves: ResponseHalves, *, candidates_hz: tuple[float, ...] = ()
 
 
 def mode_rejection(frequency_hz: float, frequency_std: float, held_out: tuple[float, float],
-                   range_hz: tuple[float, float]) -> str:
-    """Why a mode is not accepted ("" when it is): held-out misfit, range, constraint.
+                   range_hz: tuple[float, float], *, limit: float = HELD_OUT_MARGIN) -> str:
+    """Why a mode is not accepted ("" when it is): held-out misfit above ``limit``, outside
+    or at the edge of the range, frequency not constrained.
 
-    The one rule for every candidate, whichever fit proposed it.
+    The one rule for every candidate; ``limit`` is :data:`HELD_OUT_MARGIN` for the
+    response's own mode and :data:`CONTRADICTION` for the likelihood fit's.
     """
     lo, hi = range_hz
-    limit = HELD_OUT_MARGIN
     if not max(held_out) <= limit:
         return (f"the mode at {frequency_hz:.3g} Hz does not explain the response of the part "
                 f"of the recording it was not fitted on (misfit {max(held_out):.2f} of a rigid "
