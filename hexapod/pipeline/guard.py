@@ -102,12 +102,16 @@ class StrutGuards:
         if posed.any():
             R, p = xyzquat_to_rt(platform[posed])
             free[posed] = accels[posed] - _gravity_coupling(self.anchors, R, p)
+        start = 0
         if self.bias is None:
             first = np.flatnonzero(np.all(np.isfinite(free), axis=-1))
             if first.size == 0:
                 return np.zeros_like(free)
-            self.bias = free[first[0]].copy()
-        return np.fmax(np.abs(free - self.bias), 0.0)
+            start = int(first[0])
+            self.bias = free[start].copy()
+        a = np.fmax(np.abs(free - self.bias), 0.0)
+        a[:start] = 0.0  # before the bias is known, as a stream sees them
+        return a
 
     def judge(self, platform: np.ndarray, departures: np.ndarray, accels: np.ndarray,
               flags: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -135,7 +139,8 @@ class StrutGuards:
     def step(self, estimate: PoseEstimate, encoders: np.ndarray, accels: np.ndarray,
              solver: ForwardSolver) -> PoseEstimate:
         """One streaming estimate, guarded (unchanged when no strut departs too far)."""
-        # A row without a pose counts as no acceleration, as in a batch.
+        # _strut_end for one estimate, inline (a stream's step is microseconds): a row without
+        # a pose, or before the bias is known, counts as no acceleration, as in a batch.
         recent = self.recent
         recent[:, :-1] = recent[:, 1:]
         if estimate.ok:
