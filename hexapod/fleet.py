@@ -39,12 +39,11 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 from estimation.errors import ConfigError, DataError
 
 if TYPE_CHECKING:
     from hexapod.model import Hexapod
+    from hexapod.pipeline.service import EstimateRequest, Machine
     from kinematics.forward import ForwardSolver
 
 #: Suffixes of the recordings picked up from a directory.
@@ -81,35 +80,48 @@ def cached_machine(hexapod: Hexapod | None = None) -> tuple[Hexapod, ForwardSolv
 
 
 def estimate_file(path: Path, out_path: Path, *, config: str | None = None,
-                  smooth: bool = False) -> dict[str, Any]:
+                  smooth: bool = False, request: EstimateRequest | None = None) -> dict[str, Any]:
     """The default job: the pose estimate of one recording, as ``hexapod estimate`` makes it.
 
-    Reads ``path`` (:func:`hexapod.io.read_recording`), runs
-    ``PoseEstimator(hexapod, config).run(recording)`` on the machine of the
-    model file ``config`` (default: the shipped one; its encoder edge applied,
-    the struts identified on the recording itself unless the file holds
-    their models) and writes the result file ``out_path`` (the format of
-    ``hexapod estimate``, the identification in its metadata). Pass options
-    with :func:`functools.partial` (the job stays picklable). Returns
-    ``{"samples", "flagged"}``.
+    :func:`hexapod.pipeline.service.estimate_file` of ``path`` on the machine of the
+    model file ``config`` (default: the shipped one), asked as ``request`` (default: the
+    causal estimate, or the smoothed one with ``smooth``), written to ``out_path`` (the
+    format of ``hexapod estimate``, the identification in its metadata). The machine and
+    its FK solver are built once per worker thread and model file. Pass options with
+    :func:`functools.partial` (the job stays picklable). Returns ``{"samples", "flagged"}``.
     """
-    from hexapod.config import load_config
-    from hexapod.io import read_recording
-    from hexapod.model import Hexapod
-    from hexapod.pipeline import PoseEstimator
-    from hexapod.pipeline.identify import model_metadata
-    from hexapod.pipeline.results import write_trajectory
+    from dataclasses import replace
 
-    model_file = load_config(config)
-    recording = read_recording(path)
-    hexapod, solver = cached_machine(None if config is None
-                                     else Hexapod.from_geometry(model_file.geometry))
-    estimator = PoseEstimator(hexapod, model_file, solver=solver)
-    trajectory = estimator.run(recording, smooth=smooth)
-    kind = "smoothed" if smooth else "causal"
-    write_trajectory(out_path, trajectory, f"hexapod fleet {Path(path).name}: fused, {kind}",
-                     extra=model_metadata(estimator.settings, estimator.identification))
-    return {"samples": len(trajectory), "flagged": int(np.count_nonzero(trajectory.flags))}
+    from hexapod.pipeline.service import EstimateRequest
+    from hexapod.pipeline.service import estimate_file as estimate
+
+    request = EstimateRequest(smooth=smooth) if request is None else request
+    # One bar per worker would interleave with the fleet's own over the files.
+    request = replace(request, progress=False) if request.progress is None else request
+    kind = "smoothed" if request.smooth else "causal"
+    outcome = estimate(path, out_path, _machine(config, request), request,
+                       command=f"hexapod fleet {Path(path).name}: fused, {kind}")
+    return outcome.summary()
+
+
+def _machine(config: str | None, request: EstimateRequest) -> Machine:
+    """The service's machine of ``config`` for ``request``, built once per thread (a file
+    changed on disk is read again)."""
+    from hexapod.config import load_config
+    from hexapod.model import Hexapod
+    from hexapod.pipeline.service import Machine
+
+    stamp = None if config is None else os.stat(config).st_mtime_ns
+    key = (config, stamp, request)
+    if not hasattr(_LOCAL, "services"):
+        _LOCAL.services = {}
+    cache: dict[Any, Machine] = _LOCAL.services
+    if key not in cache:
+        model_file = load_config(config)
+        hexapod, solver = cached_machine(None if config is None
+                                         else Hexapod.from_geometry(model_file.geometry))
+        cache[key] = Machine.load(model_file, request, hexapod=hexapod, solver=solver)
+    return cache[key]
 
 
 @dataclass(frozen=True)

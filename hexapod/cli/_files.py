@@ -12,23 +12,13 @@ import os
 import sys
 from collections.abc import Iterable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
-
-if TYPE_CHECKING:
-    import numpy as np
-
-    from hexapod.io import Recording
-    from hexapod.model import Hexapod
 
 __all__ = [
     "TOOLPATH_NAMES",
     "add_unit_options",
     "check_output_file",
     "check_output_folder",
-    "check_six_strut_units",
     "command_line",
-    "convert_recording",
-    "gravity_along_struts",
     "nonnegative_int",
     "note",
     "positive_float",
@@ -123,52 +113,3 @@ def check_output_folder(
     from hexapod.io.safe_write import check_output_folder as check
 
     return check(path, inputs=[source for source in inputs if source is not None], option=option)
-
-
-def convert_recording(recording: Recording, *, time_units: str = "s",
-                      length_units: str = "m") -> Recording:
-    """``recording`` with ``t`` and the encoders converted to s and m (unchanged if already)."""
-    from hexapod.io import Recording, check_time
-    from hexapod.io.units import LENGTH_SCALES, TIME_SCALES
-
-    if time_units == "s" and length_units == "m":
-        return recording
-    t = recording.t * TIME_SCALES[time_units]
-    # The gap notes were worded in the file's unit; say them again in seconds.
-    notes = check_time(t, recording.source, max_gap_factor=None).notes(recording.source)
-    return Recording(t=t, encoders=recording.encoders * LENGTH_SCALES[length_units],
-                     accels=recording.accels, temperatures=recording.temperatures,
-                     reference=recording.reference, source=recording.source, notes=notes)
-
-
-def gravity_along_struts(hexapod: Hexapod) -> np.ndarray:
-    """``(6,)`` rest reading of each axial accelerometer at the home pose [m/s²]: ``-u_i·g``."""
-    import numpy as np
-
-    from kinematics import GRAVITY_BASE, strut_directions
-
-    g = hexapod.geometry
-    u = strut_directions(g.base_anchors, g.platform_anchors, g.home_pose)
-    return -np.einsum("ij,j->i", u, np.asarray(GRAVITY_BASE, dtype=float))
-
-
-def check_six_strut_units(recording: Recording, hexapod: Hexapod, *, accel_units: str,
-                          accelerometers: Any = None) -> None:
-    """Unit sanity of a six-strut recording for ``hexapod`` (see :mod:`hexapod.io.units`)."""
-    import numpy as np
-
-    from hexapod.io.units import check_units
-
-    volts = None
-    if accelerometers is not None:
-        from estimation.sensors.accelerometer import volts_to_acceleration
-
-        specs = tuple(accelerometers)
-
-        def volts(levels: np.ndarray) -> np.ndarray:
-            return np.array([float(volts_to_acceleration(v, s)) for v, s in zip(levels, specs,
-                                                                                  strict=True)])
-    g = hexapod.geometry
-    check_units(recording.t, recording.encoders, recording.accels,
-                stroke=(g.length_min, g.length_max), gravity_along_struts=gravity_along_struts(hexapod),
-                accel_units=accel_units, volts_to_m_s2=volts, source=recording.source)

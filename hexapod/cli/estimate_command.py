@@ -9,13 +9,8 @@ from typing import TYPE_CHECKING
 from hexapod.cli import _files
 
 if TYPE_CHECKING:
-    from hexapod.io.recording import Recording
-    from hexapod.model import Hexapod
     from hexapod.pipeline.identify import MachineIdentification
-    from hexapod.pipeline.settings import EstimatorSettings
-
-#: Recordings longer than this many samples get a progress bar.
-PROGRESS_MIN_SAMPLES = 20_000
+    from hexapod.pipeline.service import EstimateRequest
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -63,22 +58,29 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
-def _many(args: argparse.Namespace) -> int:
+def request_of(args: argparse.Namespace) -> EstimateRequest:
+    """The estimate the command line asks for (the same for one recording and for many)."""
+    from hexapod.pipeline.service import EstimateRequest
+
+    return EstimateRequest(smooth=args.smooth, coupling=False if args.no_coupling else None,
+                           accel_units=args.accel_units, time_units=args.time_units,
+                           length_units=args.length_units,
+                           model=None if args.model is None else str(args.model),
+                           identify=not args.no_identify, ablation=args.ablation)
+
+
+def _many(args: argparse.Namespace, request: EstimateRequest) -> int:
     """A folder or glob of recordings: one result each in the folder ``--out`` (hexapod.fleet)."""
     import functools
 
-    from hexapod.errors import ConfigError
     from hexapod.fleet import estimate_file, estimate_many
+    from hexapod.pipeline.service import check_request
 
-    unsupported = [name for name, given in (("--model", args.model), ("--accel-units",
-                   args.accel_units), ("--no-coupling", args.no_coupling), ("--ablation",
-                   args.ablation), ("--no-identify", args.no_identify)) if given]
-    if unsupported:
-        raise ConfigError(f"{unsupported[0]}: not available with many recordings; put the machine "
-                          "in --config (a model file) instead")
-    _files.check_output_folder(args.out, inputs=(args.config,))
+    # A bad model file is one error here, not one per recording in the workers.
+    check_request(args.config, request)
+    _files.check_output_folder(args.out, inputs=(args.config, args.model))
     job = functools.partial(estimate_file, config=None if args.config is None else str(args.config),
-                            smooth=args.smooth)
+                            request=request)
     client = None
     if args.scheduler is not None:
         from dask.distributed import Client
@@ -103,94 +105,23 @@ def _is_many(path: Path) -> bool:
 
 def run(args: argparse.Namespace) -> int:
     """Estimate (identifying the struts first if needed), write the results, print the table."""
+    request = request_of(args)
     if _is_many(args.recording):
-        return _many(args)
+        return _many(args, request)
     _files.check_output_file(args.out, inputs=(args.recording, args.config, args.model))
-    from hexapod.config import load_config
-    from hexapod.encoder_corrections import EncoderCorrections
-    from hexapod.io import read_recording
-    from hexapod.model import Hexapod
     from hexapod.pipeline.accuracy import format_table
-    from hexapod.pipeline.evaluation import evaluate
-    from hexapod.pipeline.identify import identify_machine, model_metadata, settings_with_model
-    from hexapod.pipeline.results import write_trajectory
-    from hexapod.pipeline.settings import EstimatorSettings
+    from hexapod.pipeline.service import Machine, estimate_file, write_outcome_lines
 
-    recording = read_recording(args.recording)
-    config = load_config(args.config)
-    hexapod = Hexapod.from_geometry(config.geometry)
-    settings = EstimatorSettings.from_config(config)
-    changes: dict[str, object] = {"coupling": not args.no_coupling}
-    if args.accel_units is not None:
-        changes["accel_units"] = args.accel_units
-    settings = settings.with_changes(**changes)
-    if args.model is not None:
-        settings = settings_with_model(settings, args.model)
-    recording = _files.convert_recording(recording, time_units=args.time_units,
-                                         length_units=args.length_units)
-    corrections = EncoderCorrections.from_config(config)
-    if corrections.active:
-        recording = corrections.apply(recording)
-        _files.note(f"encoders corrected by the model file: {corrections.describe()}")
-    _files.check_six_strut_units(recording, hexapod, accel_units=settings.accel_units,
-                                 accelerometers=settings.accelerometers)
-    for line in recording.notes:
-        _files.note(line)
-    progress = len(recording) > PROGRESS_MIN_SAMPLES
-    if recording.reference is None and not args.smooth:
-        return _stream_out(args, hexapod, recording, settings, progress)
-    identification = None
-    if not settings.identified and not args.no_identify:
-        identification = identify_machine(hexapod, recording, settings, progress=progress)
-        _print_identification(args, identification)
-        settings = identification.settings
-    has_reference = recording.reference is not None
-    evaluation = evaluate(hexapod, recording, settings, smooth=args.smooth,
-                          ablation=has_reference and args.ablation, progress=progress,
-                          identify=False)
-    key = "fused, smoothed" if args.smooth else "fused, causal"
-    if args.no_coupling:
-        key += ", no coupling"
-    trajectory = evaluation.trajectories[key]
-    path = write_trajectory(args.out, trajectory, _files.command_line(args),
-                            extra=model_metadata(settings, identification))
-    _print_written(path, len(trajectory), key, trajectory.flag_counts(),
-                   int((trajectory.flags != 0).sum()))
-    if has_reference:
-        print(format_table(evaluation.table))
-    return 0
-
-
-def _stream_out(args: argparse.Namespace, hexapod: Hexapod, recording: Recording,
-                settings: EstimatorSettings, progress: bool) -> int:
-    """No reference, causal: estimate and write in chunks (a long run's output is never held)."""
-    import itertools
-
-    from hexapod.pipeline import PoseEstimator
-    from hexapod.pipeline.identify import model_metadata
-    from hexapod.pipeline.results import write_trajectory_chunks
-
-    estimator = PoseEstimator(hexapod, settings)
-    chunks = estimator.run_chunks(recording, progress=progress,
-                                  identify=not settings.identified and not args.no_identify)
-    first = next(chunks)  # identification (if any) happens before the first chunk
-    identification = estimator.identification
-    if identification is not None:
-        _print_identification(args, identification)
-    key = "fused, causal" + ("" if estimator.settings.coupling else ", no coupling")
-    written = write_trajectory_chunks(args.out, itertools.chain([first], chunks),
-                                      _files.command_line(args),
-                                      extra=model_metadata(estimator.settings, identification))
-    _print_written(written.path, written.rows, key, written.flag_counts, written.flagged)
+    machine = Machine.load(args.config, request)
+    outcome = estimate_file(args.recording, args.out, machine, request,
+                            command=_files.command_line(args), note=_files.note,
+                            on_identified=lambda found: _print_identification(args, found))
+    print("\n".join(write_outcome_lines(outcome)))
+    if outcome.table:
+        print(format_table(outcome.table))
     return 0
 
 
 def _print_identification(args: argparse.Namespace, identification: MachineIdentification) -> None:
     print(f"identified on {args.recording.name} ({identification.seconds:.1f} s):")
     print(identification.table())
-
-
-def _print_written(path: Path, rows: int, key: str, counts: dict[str, int], flagged: int) -> None:
-    print(f"wrote {path}: {rows} poses ({key}); {flagged} sample(s) flagged")
-    if flagged:
-        print("flags: " + ", ".join(f"{name} {n}" for name, n in counts.items()))

@@ -28,7 +28,7 @@ from hexapod.io.results import PoseFlag
 from hexapod.pipeline.causal import CausalArrays, causal_chunks, causal_pass
 from hexapod.pipeline.edge import RecordingSamples, recording_samples
 from hexapod.pipeline.guard import StrutGuards, guard_trajectory
-from hexapod.pipeline.prepass import ACCEL_FAULTS, encoder_steps, prepass
+from hexapod.pipeline.prepass import ACCEL_FAULTS, Prepass, encoder_steps, prepass
 from hexapod.pipeline.results import EstimatedTrajectory
 from hexapod.pipeline.smoothing import smooth_history
 from kinematics import ik_jacobian, rt_to_xyzquat, tcp_adjoint, xyzquat_to_rt
@@ -101,13 +101,16 @@ def check_accel_units(estimator: PoseEstimator, recording: Recording) -> None:
 
 
 def prepare_recording(estimator: PoseEstimator, recording: Recording, *, smooth: bool = False,
-                      progress: bool = False, identify: bool | None = None
+                      progress: bool = False, identify: bool | None = None,
+                      before: Prepass | None = None
                       ) -> tuple[Recording, RecordingSamples, FaultReport | None]:
     """Check ``recording``, correct its encoders, identify if asked, find its faults.
 
     Returns the corrected recording, its samples at the edge (the estimator's
     nominal period set to the recording's) and the fault report (None with
-    fault detection off). See :meth:`PoseEstimator.run`.
+    fault detection off). ``before`` is the recording's pre-pass when the
+    caller has it already (:func:`hexapod.pipeline.prepass.prepass`, of the
+    recording as corrected). See :meth:`PoseEstimator.run`.
     """
     if not isinstance(recording, Recording):
         raise DataError(f"recording: {recording!r}; expected a hexapod.io.Recording "
@@ -124,8 +127,7 @@ def prepare_recording(estimator: PoseEstimator, recording: Recording, *, smooth:
         identify = not estimator.settings.identified
     # One pre-pass serves identification and the fault flags (it does not
     # depend on the strut models identification replaces).
-    before = None
-    if identify or estimator.settings.faults is not None:
+    if before is None and (identify or estimator.settings.faults is not None):
         before = prepass(estimator.hexapod, recording, estimator.settings, estimator.solver)
     if identify:
         from hexapod.pipeline.identify import identify_machine
@@ -150,15 +152,17 @@ def prepare_recording(estimator: PoseEstimator, recording: Recording, *, smooth:
 
 def run_recording(
     estimator: PoseEstimator, recording: Recording, *, smooth: bool = False,
-    progress: bool = False, identify: bool | None = None,
+    progress: bool = False, identify: bool | None = None, before: Prepass | None = None,
 ) -> tuple[EstimatedTrajectory, EstimatedTrajectory | None]:
     """Estimate every sample of ``recording``: ``(causal, smoothed or None)``.
 
     See :meth:`PoseEstimator.run`; the smoothed estimate reuses the causal
-    pass, so asking for both costs one pass and one smoothing.
+    pass, so asking for both costs one pass and one smoothing. ``before``: as
+    :func:`prepare_recording`.
     """
     recording, samples, faults = prepare_recording(estimator, recording, smooth=smooth,
-                                                   progress=progress, identify=identify)
+                                                   progress=progress, identify=identify,
+                                                   before=before)
     bar = _progress(len(recording), progress)
     try:
         out, F_table = causal_pass(estimator, samples, history=smooth, bar=bar,
@@ -193,14 +197,14 @@ def _guard_accels(estimator: PoseEstimator, recording: Recording) -> np.ndarray:
 
 
 def run_recording_chunks(estimator: PoseEstimator, recording: Recording, chunk: int, *,
-                         progress: bool = False, identify: bool | None = None
-                         ) -> Iterator[EstimatedTrajectory]:
+                         progress: bool = False, identify: bool | None = None,
+                         before: Prepass | None = None) -> Iterator[EstimatedTrajectory]:
     """The causal estimate of ``recording`` in pieces of ``chunk`` samples (see
-    :meth:`PoseEstimator.run_chunks`)."""
+    :meth:`PoseEstimator.run_chunks`; ``before`` as :func:`prepare_recording`)."""
     if not (isinstance(chunk, int) and chunk >= 1):
         raise DataError(f"chunk: {chunk!r}; expected a number of samples >= 1")
     recording, samples, faults = prepare_recording(estimator, recording, progress=progress,
-                                                   identify=identify)
+                                                   identify=identify, before=before)
     bar = _progress(len(recording), progress)
     accels = _guard_accels(estimator, recording)
     guards = StrutGuards(estimator.hexapod.geometry, estimator.settings, estimator.dt)

@@ -45,6 +45,7 @@ from kinematics.forward import ForwardSolver
 if TYPE_CHECKING:
     from hexapod.config import Config
     from hexapod.pipeline.identify import MachineIdentification
+    from hexapod.pipeline.prepass import Prepass
 
 
 _SIX = (6,)
@@ -365,17 +366,20 @@ class PoseEstimator:
         return smoothed if smoothed is not None else causal
 
     def run_chunks(self, recording: Recording, chunk: int = 65536, *, progress: bool = False,
-                   identify: bool | None = None) -> Iterator[EstimatedTrajectory]:
+                   identify: bool | None = None, before: Prepass | None = None
+                   ) -> Iterator[EstimatedTrajectory]:
         """:meth:`run` (causal) in pieces of ``chunk`` samples, for outputs too long to hold.
 
         The pieces carry the same numbers as one :meth:`run`; each is an
         :class:`EstimatedTrajectory` of its samples only (its ``faults`` the
         report's window), so a caller writing them out holds one piece at a
-        time (:func:`hexapod.pipeline.results.write_trajectory_chunks`).
+        time (:func:`hexapod.pipeline.results.write_trajectory_chunks`). ``before``: the
+        recording's pre-pass when the caller has it (:func:`hexapod.pipeline.prepass.prepass`).
         """
         from hexapod.pipeline.batch import run_recording_chunks
 
-        return run_recording_chunks(self, recording, chunk, progress=progress, identify=identify)
+        return run_recording_chunks(self, recording, chunk, progress=progress, identify=identify,
+                                    before=before)
 
 
 __all__ = ["PoseEstimator"]

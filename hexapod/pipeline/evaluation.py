@@ -18,6 +18,7 @@ from hexapod.pipeline.accuracy import Accuracy, accuracy
 from hexapod.pipeline.batch import run_recording
 from hexapod.pipeline.estimator import PoseEstimator
 from hexapod.pipeline.identify import MachineIdentification, identify_machine
+from hexapod.pipeline.prepass import Prepass, prepass
 from hexapod.pipeline.results import EstimatedTrajectory
 from hexapod.pipeline.settings import EstimatorSettings
 from kinematics import rt_to_xyzquat, xyzquat_to_rt
@@ -80,6 +81,7 @@ def evaluate(
     ablation: bool = True,
     progress: bool = False,
     identify: bool | None = None,
+    before: Prepass | None = None,
 ) -> Evaluation:
     """Run the estimates of :data:`ROWS` on ``recording`` (smoothed and no-coupling optional).
 
@@ -88,15 +90,20 @@ def evaluate(
     identifies the struts' models on the recording first, once for every row.
 
     The accuracy is computed when the recording has a reference; the first
-    ``settings.warmup_s`` seconds are left out of it.
+    ``settings.warmup_s`` seconds are left out of it. The recording's
+    pre-pass (``before``, computed here when not given) serves identification
+    and every row: it does not depend on the strut models or the coupling.
     """
     settings = EstimatorSettings() if settings is None else settings
     if solver is None:
         solver = ForwardSolver.from_model(hexapod.model, home=hexapod.geometry.home_pose)
+    identify = identify if identify is not None else not settings.identified
+    if before is None and (identify or settings.faults is not None):
+        before = prepass(hexapod, recording, settings, solver)
     identification = None
-    if identify if identify is not None else not settings.identified:
+    if identify:
         identification = identify_machine(hexapod, recording, settings, solver=solver,
-                                          progress=progress)
+                                          progress=progress, before=before)
         settings = identification.settings
     if ablation:
         variants = [(True, ""), (False, ", no coupling")]
@@ -107,7 +114,7 @@ def evaluate(
         estimator = PoseEstimator(hexapod, settings.with_changes(coupling=coupling),
                                   solver=solver)
         causal, smoothed = run_recording(estimator, recording, smooth=smooth, progress=progress,
-                                         identify=False)
+                                         identify=False, before=before)
         trajectories[f"fused, causal{suffix}"] = causal
         if smoothed is not None:
             trajectories[f"fused, smoothed{suffix}"] = smoothed

@@ -1,0 +1,101 @@
+"""One service estimates a recording: the pre-pass and the FK solver are built once per
+recording, and the command line, a folder and the API give the same numbers."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hexapod.cli.main import main
+from hexapod.io import read_results, write_recording
+from hexapod.io.recording import Recording
+from hexapod.pipeline import prepass as prepass_module
+from hexapod.pipeline.service import EstimateRequest, Machine, estimate_file
+from hexapod.twin.hexapod_twin import TwinRun
+from kinematics.forward import ForwardSolver
+
+
+@pytest.fixture()
+def counted(monkeypatch: pytest.MonkeyPatch) -> dict[str, int]:
+    """Counts of pre-passes (their one expensive step) and of FK solvers built."""
+    counts = {"prepass": 0, "solver": 0}
+    corrected = prepass_module.corrected_accelerations
+    build = ForwardSolver.from_model.__func__  # type: ignore[attr-defined]
+
+    def counting_prepass(*args, **kwargs):  # type: ignore[no-untyped-def]
+        counts["prepass"] += 1
+        return corrected(*args, **kwargs)
+
+    def counting_build(cls, *args, **kwargs):  # type: ignore[no-untyped-def]
+        counts["solver"] += 1
+        return build(cls, *args, **kwargs)
+
+    monkeypatch.setattr(prepass_module, "corrected_accelerations", counting_prepass)
+    monkeypatch.setattr(ForwardSolver, "from_model", classmethod(counting_build))
+    return counts
+
+
+@pytest.fixture(scope="module")
+def referenced(short_run: TwinRun, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The short twin run with its reference poses, as CSV."""
+    path = tmp_path_factory.mktemp("service") / "run.csv"
+    rec = short_run.recording
+    assert rec.reference is not None
+    write_recording(path, rec)
+    return path
+
+
+def test_estimate_with_reference_and_ablation_builds_one_prepass_and_one_solver(
+        referenced: Path, tmp_path: Path, counted: dict[str, int],
+        capsys: pytest.CaptureFixture[str]) -> None:
+    # Identification, two couplings, smoother and the table: once each what they share.
+    status = main(["estimate", str(referenced), "--out", str(tmp_path / "poses.csv"),
+                   "--smooth", "--ablation"])
+    assert status == 0
+    text = capsys.readouterr().out
+    assert "identified on run.csv" in text and "fused, smoothed, no coupling" in text
+    assert counted == {"prepass": 1, "solver": 1}
+
+
+def test_a_folder_builds_the_machine_once_and_a_prepass_per_recording(
+        referenced: Path, tmp_path: Path, counted: dict[str, int],
+        capsys: pytest.CaptureFixture[str]) -> None:
+    inputs = tmp_path / "runs"
+    inputs.mkdir()
+    for name in ("a.csv", "b.csv"):
+        (inputs / name).write_bytes(referenced.read_bytes())
+        (inputs / (name + ".json")).write_bytes(referenced.with_name("run.csv.json").read_bytes())
+    assert main(["estimate", str(inputs), "--out", str(tmp_path / "out"), "--processes", "1",
+                 "--no-identify"]) == 0
+    capsys.readouterr()
+    assert counted == {"prepass": 2, "solver": 1}
+
+
+def test_the_service_gives_the_command_lines_numbers(referenced: Path, tmp_path: Path,
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["estimate", str(referenced), "--out", str(tmp_path / "cli.csv")]) == 0
+    capsys.readouterr()
+    request = EstimateRequest()
+    outcome = estimate_file(referenced, tmp_path / "api.csv", Machine.load(None, request), request)
+    assert outcome.key == "fused, causal" and outcome.identification is not None
+    assert set(outcome.table) == {"encoder only (FK)", "fused, causal"}
+    cli, api = read_results(tmp_path / "cli.csv"), read_results(outcome.path)
+    np.testing.assert_array_equal(cli.poses, api.poses)
+    np.testing.assert_array_equal(cli.flags, api.flags)
+
+
+def test_a_recording_object_needs_no_file(short_run: TwinRun, tmp_path: Path) -> None:
+    rec = short_run.recording
+    plain = Recording(t=rec.t, encoders=rec.encoders, accels=rec.accels, source="in memory")
+    request = EstimateRequest(identify=False)
+    outcome = estimate_file(plain, tmp_path / "poses.csv", Machine.load(None, request), request)
+    # No reference, causal: written in chunks; the conservative model flags every row.
+    assert outcome.rows == len(rec) and outcome.table == {}
+    assert outcome.flag_counts.get("NO_MODEL") == len(rec)
+
+
+def test_a_bad_unit_names_the_field() -> None:
+    with pytest.raises(Exception, match="time_units: 'min'"):
+        EstimateRequest(time_units="min")
