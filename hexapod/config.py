@@ -40,6 +40,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+from estimation.consistency.gate import FUSION_GATE_PROBABILITY
 from estimation.filters.models import StrutModelSpec
 from estimation.sensors.accelerometer import AccelerometerSpec
 from estimation.sensors.encoder import EncoderSpec
@@ -80,7 +81,7 @@ class FilterConfig:
     """
 
     model: StrutModelSpec = field(default_factory=StrutModelSpec)
-    gate_probability: float | None = 0.9973
+    gate_probability: float | None = FUSION_GATE_PROBABILITY
     bias_std_m_s2: float = 0.01
     accel_units: str = "m/s2"
 

@@ -3,8 +3,16 @@
 A measurement whose NIS exceeds the χ²(dof) quantile at ``probability`` is
 rejected (the filter then skips its update). Rejections are returned as a mask
 and counted, so a caller can flag them in its output; nothing is dropped
-silently. The default 0.9973 is the "3σ" probability: a consistent scalar
-filter rejects 0.27 % of good samples.
+silently. :class:`NisGate`'s own default, 0.9973, is the "3σ" probability: a
+consistent scalar filter rejects 0.27 % of good samples.
+
+The fusion filters (one strut, six struts) gate each channel at
+:data:`FUSION_GATE_PROBABILITY` instead: a gated encoder sample leaves the
+filter coasting on its model, and the moments a 3σ gate rejects are the
+sharp starts and stops of a move, where the motor-side model is least right;
+the fused length then departs from the encoder by the model's error, which
+is what "never worse than the encoder" forbids. Real encoder faults (a
+jump, a stuck count) are the fault detectors' to find.
 """
 
 from __future__ import annotations
@@ -18,7 +26,11 @@ from scipy import stats
 from estimation.errors import ConfigError
 from estimation.sensors.validation import as_finite
 
-__all__ = ["GateResult", "NisGate"]
+__all__ = ["FUSION_GATE_PROBABILITY", "GateResult", "NisGate"]
+
+#: Per-channel gate of the fusion filters: a 1e-9 tail (χ²₁ threshold 37.3), so a sample
+#: is rejected only when no plausible error of the model explains it.
+FUSION_GATE_PROBABILITY = 0.999999999
 
 
 @dataclass(frozen=True, eq=False)

@@ -14,13 +14,14 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import ArrayLike
 
-from estimation.consistency.gate import NisGate
+from estimation.consistency.gate import FUSION_GATE_PROBABILITY, NisGate
 from estimation.consistency.guard import GuardSpec, guard_departure
 from estimation.consistency.monitor import MonitorSpec, monitor_init, monitor_step
 from estimation.correction.rests import detect_rests
 from estimation.correction.temperature import compensate_temperature
 from estimation.errors import DataError
 from estimation.faults.detect import detect_faults
+from estimation.faults.encoder_steps import encoder_step_spans
 from estimation.faults.spec import ACCEL_FAULTS, FaultSpec, SensorFault
 from estimation.filters.kalman import FilterRun, innovation, predict, update
 from estimation.filters.models import StateSpaceModel, StrutModelSpec, strut_model
@@ -225,7 +226,7 @@ def fuse_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
                spec: StrutModelSpec | None = None,
                accelerometer: AccelerometerSpec | None = None,
                temperature_c: ArrayLike | None = None,
-               gate_probability: float | None = 0.9973, smooth: bool = False,
+               gate_probability: float | None = FUSION_GATE_PROBABILITY, smooth: bool = False,
                bias_std_m_s2: float = 0.01, encoder: EncoderSpec | None = None,
                faults: FaultSpec | None = None,
                monitor: MonitorSpec | None = DEFAULT_MONITOR) -> FusedStrut:
@@ -245,7 +246,8 @@ def fuse_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
         flags, the fault detectors (:func:`~estimation.faults.detect_faults`)
         and, with ``temperature_c`` ``(N,)`` [°C], temperature compensation.
     gate_probability
-        NIS gate per channel (None: no gate); rejected samples are flagged.
+        NIS gate per channel (None: no gate; default the fusion gate,
+        :data:`~estimation.consistency.gate.FUSION_GATE_PROBABILITY`); rejected samples are flagged.
     smooth
         Rauch–Tung–Striebel smoothing (offline) instead of the causal filter.
     bias_std_m_s2
@@ -298,9 +300,13 @@ def fuse_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
         flags[saturated] |= FLAGS["accel_saturated"]
         fault_bits = detect_faults(t, enc, acc, accelerometer=accelerometer, encoder=encoder,
                                    spec=faults).offline_bits
+        # From a jump of the count until it is undone, the reading is in doubt.
+        jumps = (fault_bits & int(SensorFault.ENCODER_JUMP)) != 0
+        jumps |= encoder_step_spans(enc, jumps)
+        fault_bits = np.where(jumps, fault_bits | int(SensorFault.ENCODER_JUMP), fault_bits)
         flags |= fault_bits << 5
         acc = np.where(saturated | ((fault_bits & int(ACCEL_FAULTS)) != 0), np.nan, acc)
-        enc = np.where((fault_bits & int(SensorFault.ENCODER_JUMP)) != 0, np.nan, enc)
+        enc = np.where(jumps, np.nan, enc)
         if temperature_c is not None:
             acc = compensate_temperature(np.where(np.isfinite(acc), acc, 0.0), temperature_c,
                                          accelerometer) + np.where(np.isfinite(acc), 0.0, np.nan)

@@ -21,14 +21,14 @@ import numpy as np
 import pinocchio as pin
 
 from estimation.errors import ConfigError, DataError
-from estimation.faults import FaultReport, SensorFault
+from estimation.faults import FaultReport, SensorFault, encoder_step_spans
 from estimation.sensors.units import STANDARD_GRAVITY
 from hexapod.io.recording import Recording
 from hexapod.io.results import PoseFlag
 from hexapod.pipeline.causal import CausalArrays, causal_chunks, causal_pass
 from hexapod.pipeline.edge import RecordingSamples, recording_samples
 from hexapod.pipeline.guard import StrutGuards, guard_trajectory
-from hexapod.pipeline.prepass import ACCEL_FAULTS, Prepass, encoder_steps, prepass
+from hexapod.pipeline.prepass import ACCEL_FAULTS, Prepass, prepass
 from hexapod.pipeline.results import EstimatedTrajectory
 from hexapod.pipeline.smoothing import smooth_history
 from kinematics import ik_jacobian, rt_to_xyzquat, tcp_adjoint, xyzquat_to_rt
@@ -36,10 +36,6 @@ from kinematics.covariance import linear_tcp_covariance
 
 if TYPE_CHECKING:
     from hexapod.pipeline.estimator import PoseEstimator
-
-
-#: A net encoder jump above this [m] is a slip of the count, flagged to the end of the run.
-ENCODER_STEP_THRESHOLD_M = 5e-6
 
 
 def tcp_covariance(
@@ -143,9 +139,9 @@ def prepare_recording(estimator: PoseEstimator, recording: Recording, *, smooth:
         # that decided it), so no row that saw the fault goes unflagged.
         fault_bits = np.ascontiguousarray(faults.offline_bits.T)
         jumps = (fault_bits & int(SensorFault.ENCODER_JUMP)) != 0
-        # A slip of the encoder's count stays in every later reading: flagged to the end.
-        sensor_faulty = (fault_bits != 0) | encoder_steps(recording.encoders, jumps,
-                                                          ENCODER_STEP_THRESHOLD_M)
+        # From a jump of the count until it is undone (a slip: to the end), the reading is
+        # in doubt.
+        sensor_faulty = (fault_bits != 0) | encoder_step_spans(recording.encoders, jumps)
         accel_faulty = (fault_bits & ACCEL_FAULTS) != 0
     return recording, recording_samples(estimator, recording, sensor_faulty, accel_faulty), faults
 

@@ -145,32 +145,5 @@ def prepass(hexapod: Hexapod, recording: Recording, settings: EstimatorSettings,
     return Prepass(corrected, faults)
 
 
-def encoder_steps(encoders: np.ndarray, jump_bits: np.ndarray, threshold_m: float) -> np.ndarray:
-    """``(N, 6)`` True from each encoder jump that does not come back, to the end.
-
-    A spike (one glitched reading) returns; a slip of the count (lost
-    pulses, a re-homed axis) stays, and every later reading carries it: the
-    encoder's zero is in doubt from there on, so those rows must be flagged.
-    ``jump_bits`` ``(N, 6)`` marks the samples the jump test flagged (second
-    differences); a cluster's net step is its change of reading less what
-    the velocity before it explains, and a step above ``threshold_m`` [m]
-    persists.
-    """
-    n = encoders.shape[0]
-    out = np.zeros(encoders.shape, dtype=bool)
-    for i in range(encoders.shape[1]):
-        flagged = np.flatnonzero(jump_bits[:, i])
-        if flagged.size == 0:
-            continue
-        clusters = np.split(flagged, np.flatnonzero(np.diff(flagged) > 3) + 1)
-        for cluster in clusters:
-            first, last = max(int(cluster[0]) - 2, 1), min(int(cluster[-1]) + 1, n - 1)
-            velocity = encoders[first, i] - encoders[first - 1, i]
-            net = encoders[last, i] - encoders[first, i] - velocity * (last - first)
-            if abs(net) > threshold_m:
-                out[first:, i] = True
-    return out
-
-
 __all__ = ["ACCEL_FAULTS", "Prepass", "corrected_accelerations", "coupling_from_encoders",
-           "encoder_steps", "prepass", "sensor_faults"]
+           "prepass", "sensor_faults"]

@@ -10,6 +10,7 @@ from estimation.filters import StrutModelSpec
 from estimation.sensors.accelerometer import AccelerometerSpec
 from hexapod.config import load_config
 from hexapod.errors import ConfigError
+from hexapod.pipeline.settings import EstimatorSettings
 
 
 def _write(tmp_path: Path, text: str) -> Path:
@@ -65,3 +66,9 @@ def test_bad_config_names_the_key(tmp_path: Path, text: str, match: str) -> None
 def test_missing_file(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="no such config file"):
         load_config(tmp_path / "nope.toml")
+
+
+def test_the_strut_bed_gates_as_the_six_strut_estimator() -> None:
+    # One rule: the single-strut bed and the six-strut estimator gate each channel alike.
+    config = load_config(None)
+    assert config.strut_bed.gate_probability == EstimatorSettings.from_config(config).gate_probability

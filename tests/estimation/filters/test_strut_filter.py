@@ -138,3 +138,19 @@ def test_smoother_is_no_worse_than_filter(bed: dict[str, np.ndarray]) -> None:
     smooth = fuse_strut(bed["t"], bed["encoder"], bed["accel"], smooth=True)
     assert np.std(smooth.velocity - bed["truth_v"]) <= np.std(causal.velocity - bed["truth_v"])
     assert np.all(smooth.position_std <= causal.position_std * (1 + 1e-9))
+
+
+def test_a_motor_model_too_smooth_for_the_move_does_not_gate_the_encoder(
+        bed: dict[str, np.ndarray]) -> None:
+    # A likelihood fit on gentle moves sizes the motor side's jerk small; the start and
+    # stop of a move then look implausible to it. A gated encoder leaves the filter
+    # coasting on that model, away from the encoder: the fusion gate (the six-strut
+    # estimator's) tolerates what a 3-sigma gate rejects.
+    spec = StrutModelSpec(q_jerk=0.05)
+    three_sigma = fuse_strut(bed["t"], bed["encoder"], bed["accel"], spec=spec,
+                             gate_probability=0.9973)
+    fused = fuse_strut(bed["t"], bed["encoder"], bed["accel"], spec=spec)
+    assert three_sigma.n_gated > 0  # what the fusion gate is there to avoid
+    assert fused.n_gated == 0
+    assert np.std(fused.position - bed["truth"]) < np.std(bed["encoder"] - bed["truth"])
+
