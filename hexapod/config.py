@@ -43,9 +43,11 @@ from typing import Any
 from estimation.filters.models import StrutModelSpec
 from estimation.sensors.accelerometer import AccelerometerSpec
 from estimation.sensors.encoder import EncoderSpec
+from hexapod.correction_tables import check_correction_tables
 from hexapod.errors import ConfigError, HexapodError
+from hexapod.estimator_table import estimator_values
 from hexapod.geometry import HexapodGeometry
-from hexapod.twin.strut_bed import MoveSpec, StrutBedSpec
+from hexapod.strut_bed_spec import MoveSpec, StrutBedSpec
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -212,12 +214,8 @@ def _config_from(data: Mapping[str, Any]) -> Config:
     config = Config(geometry=geometry, accelerometers=accels, encoders=encoders,
                     strut_bed=filter_config, twin=bed, **raw)
     # Checked now, so a bad key is reported when the file is read, not mid-run.
-    from hexapod.pipeline.settings import settings_values
-
-    settings_values(config)
-    from hexapod.encoder_corrections import EncoderCorrections
-
-    EncoderCorrections.from_config(config)
+    estimator_values(config.estimator, accels, encoders)
+    check_correction_tables(config.actuators, config.compensation, config.calibration)
     return config
 
 

@@ -14,47 +14,22 @@ before anything else reads it; the estimator then runs unchanged.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from estimation.compensation import EncoderCompensation
-from estimation.errors import ConfigError
 from hexapod.actuators import ActuatorConvention
+from hexapod.correction_tables import (
+    actuators_from_table,
+    compensations_from_table,
+    length_offsets_from_table,
+)
 from hexapod.io.recording import Recording
 
 if TYPE_CHECKING:
     from hexapod.config import Config
-
-
-def compensations_from_table(table: Mapping[str, Any]) -> tuple[EncoderCompensation, ...] | None:
-    """The six struts' compensation of a ``[compensation]`` table (None if it is empty)."""
-    if not table:
-        return None
-    names = [f"strut{i}" for i in range(1, 7)]
-    unknown = sorted(set(table) - set(names))
-    if unknown:
-        raise ConfigError(f"compensation.{unknown[0]}: unknown table; expected strut1 ... strut6")
-    missing = [name for name in names if name not in table]
-    if missing:
-        raise ConfigError(f"compensation.{missing[0]}: missing; expected all six struts or none")
-    return tuple(EncoderCompensation.from_dict(table[name], where=f"compensation.{name}")
-                 for name in names)
-
-
-def length_offsets_from_table(table: Mapping[str, Any]) -> np.ndarray:
-    """``(6,)`` length offsets [m] of a ``[calibration]`` table (zeros without one)."""
-    value = table.get("length_offsets_m", [0.0] * 6)
-    try:
-        offsets = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ConfigError(f"calibration.length_offsets_m: {value!r}; expected six lengths in m") \
-            from None
-    if offsets.shape != (6,) or not np.isfinite(offsets).all():
-        raise ConfigError(f"calibration.length_offsets_m: {value!r}; expected six finite lengths in m")
-    return offsets
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,11 +54,8 @@ class EncoderCorrections:
     @classmethod
     def from_config(cls, config: Config) -> EncoderCorrections:
         """The corrections the model file ``config`` holds (checked: errors name the key)."""
-        actuators = ActuatorConvention.from_dict(config.actuators) if config.actuators else None
-        if actuators is not None and actuators.kind == "absolute" and actuators.units == "m":
-            actuators = None
         return cls(compensations_from_table(config.compensation),
-                   length_offsets_from_table(config.calibration), actuators)
+                   length_offsets_from_table(config.calibration), actuators_from_table(config.actuators))
 
     @property
     def active(self) -> bool:
@@ -140,4 +112,4 @@ class EncoderCorrections:
         return replace(out, encoders=out.encoders + self.length_offsets_m)
 
 
-__all__ = ["EncoderCorrections", "compensations_from_table", "length_offsets_from_table"]
+__all__ = ["EncoderCorrections"]

@@ -106,7 +106,7 @@ def compensated_sources(sources: tuple[ErrorSource, ...], config: Config) -> tup
     an arcsine of amplitude ``√2·rms``); the backlash row carries the
     uncertainty of the play it subtracts. Without one, ``sources`` unchanged.
     """
-    from hexapod.encoder_corrections import compensations_from_table
+    from hexapod.correction_tables import compensations_from_table
 
     compensations = compensations_from_table(config.compensation)
     if compensations is None:

@@ -16,43 +16,32 @@ dynamics are identified from the machine's own data
 from __future__ import annotations
 
 import functools
-import math
-from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from scipy import stats
 
 from estimation.consistency.monitor import MonitorSpec
-from estimation.errors import ConfigError
 from estimation.faults import FaultSpec
 from estimation.filters.models import StrutModelSpec
 from estimation.sensors.accelerometer import AccelerometerSpec
 from estimation.sensors.encoder import EncoderSpec
+from hexapod.config import Config, load_config
+from hexapod.estimator_table import (
+    ACCEL_UNITS,
+    MACHINE_KEYS,
+    SPEC_KEYS,
+    check_settings,
+    estimator_values,
+)
 
-if TYPE_CHECKING:
-    from hexapod.config import Config
-
-#: Accelerometer units a recording may use.
-ACCEL_UNITS: tuple[str, ...] = ("m/s2", "V", "g")
 #: ``model_source`` of settings whose strut models nobody identified.
 CONSERVATIVE = "conservative"
-_N = 6
-_SPEC_KEYS = frozenset(f.name for f in fields(StrutModelSpec))
-
-
-def _six(value: object, kind: type, name: str) -> tuple:
-    items = (value,) * _N if isinstance(value, kind) else tuple(value)  # type: ignore[arg-type]
-    if len(items) != _N or not all(isinstance(item, kind) for item in items):
-        raise ConfigError(f"EstimatorSettings.{name}: expected one {kind.__name__} or six")
-    return items
 
 
 @functools.lru_cache(maxsize=1)
 def _shipped_values() -> dict[str, Any]:
-    from hexapod.config import load_config
-
     return settings_values(load_config())
 
 
@@ -145,57 +134,10 @@ class EstimatorSettings:
     faults: FaultSpec | None = _shipped("faults")  # noqa: RUF009 (a default_factory field)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "filters", _six(self.filters, StrutModelSpec, "filters"))
-        object.__setattr__(
-            self, "accelerometers", _six(self.accelerometers, AccelerometerSpec, "accelerometers")
-        )
-        object.__setattr__(self, "encoders", _six(self.encoders, EncoderSpec, "encoders"))
-        if self.accel_units not in ACCEL_UNITS:
-            raise ConfigError(
-                f"EstimatorSettings.accel_units: {self.accel_units!r}; expected one of {ACCEL_UNITS}"
-            )
-        if not isinstance(self.coupling, bool):
-            raise ConfigError(f"EstimatorSettings.coupling: {self.coupling!r}; expected true or false")
-        p = self.gate_probability
-        if p is not None and not (isinstance(p, (int, float)) and 0.5 < p < 1.0):
-            raise ConfigError(
-                f"EstimatorSettings.gate_probability: {p!r}; expected 0.5 < p < 1 (or none)"
-            )
-        if not (isinstance(self.max_rejections, int) and self.max_rejections >= 1):
-            raise ConfigError(
-                f"EstimatorSettings.max_rejections: {self.max_rejections!r}; expected an int >= 1"
-            )
-        try:
-            std = tuple((str(name), float(value)) for name, value in self.initial_std)
-        except (TypeError, ValueError):
-            raise ConfigError(
-                f"EstimatorSettings.initial_std: {self.initial_std!r}; expected (name, std) pairs"
-            ) from None
-        for name, value in (*std, ("<other>", self.initial_std_other)):
-            if not (math.isfinite(value) and value > 0):
-                raise ConfigError(
-                    f"EstimatorSettings.initial_std[{name!r}]: {value!r}; expected a finite std > 0"
-                )
-        object.__setattr__(self, "initial_std", std)
-        if self.filter_mode not in ("full", "steady"):
-            raise ConfigError(
-                f"EstimatorSettings.filter_mode: {self.filter_mode!r}; expected 'full' or 'steady'"
-            )
-        for name, low, high in (("warmup_s", 0.0, math.inf), ("dt_tolerance", 0.0, 0.5),
-                                ("max_gap_factor", 1.0, math.inf)):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and low <= value < high):
-                raise ConfigError(
-                    f"EstimatorSettings.{name}: {value!r}; expected a number in [{low}, {high})")
-        object.__setattr__(self, "mode_range_hz", _mode_ranges(self.mode_range_hz))
-        if self.monitor is not None and not isinstance(self.monitor, MonitorSpec):
-            raise ConfigError(f"EstimatorSettings.monitor: {self.monitor!r}; expected a "
-                              "MonitorSpec or None")
-        if self.faults is not None and not isinstance(self.faults, FaultSpec):
-            raise ConfigError(f"EstimatorSettings.faults: {self.faults!r}; expected a FaultSpec or None")
-        if not isinstance(self.model_source, str) or not self.model_source:
-            raise ConfigError(
-                f"EstimatorSettings.model_source: {self.model_source!r}; expected a non-empty string")
+        # The checks are the [estimator] table's, which the model file's loader runs too.
+        given = {f.name: getattr(self, f.name) for f in fields(self)}
+        for name, value in check_settings(given).items():
+            object.__setattr__(self, name, value)
 
     @property
     def identified(self) -> bool:
@@ -234,18 +176,18 @@ class EstimatorSettings:
         ``strutN`` sub-tables with the keys where they differ.
         """
         first = self.filters[0]
-        table: dict[str, Any] = {name: getattr(self, name) for name in _MACHINE_KEYS}
+        table: dict[str, Any] = {name: getattr(self, name) for name in MACHINE_KEYS}
         table["mode_range_hz"] = list(self.mode_range_hz[0])
         if table["gate_probability"] is None:
             table["gate_probability"] = False
-        table.update({name: getattr(first, name) for name in sorted(_SPEC_KEYS)})
+        table.update({name: getattr(first, name) for name in sorted(SPEC_KEYS)})
         table["initial_std"] = dict(self.initial_std)
         for name in ("monitor", "faults"):
             spec = getattr(self, name)
             table[name] = {"enabled": False} if spec is None else {
                 f.name: getattr(spec, f.name) for f in fields(spec) if getattr(spec, f.name) is not None}
         for i, spec in enumerate(self.filters[1:], start=2):
-            diff = {k: getattr(spec, k) for k in sorted(_SPEC_KEYS) if getattr(spec, k) != getattr(first, k)}
+            diff = {k: getattr(spec, k) for k in sorted(SPEC_KEYS) if getattr(spec, k) != getattr(first, k)}
             if self.mode_range_hz[i - 1] != self.mode_range_hz[0]:
                 diff["mode_range_hz"] = list(self.mode_range_hz[i - 1])
             if diff:
@@ -253,111 +195,15 @@ class EstimatorSettings:
         return table
 
 
-#: Keys of ``[estimator]`` that are machine-wide fields of :class:`EstimatorSettings`.
-_MACHINE_KEYS: tuple[str, ...] = ("accel_units", "coupling", "gate_probability", "max_rejections",
-                                  "initial_std_other", "warmup_s", "filter_mode", "dt_tolerance",
-                                  "max_gap_factor", "mode_range_hz", "model_source")
-
-
-def _mode_ranges(value: object) -> tuple[tuple[float, float], ...]:
-    """Six ``(low, high)`` pairs [Hz] from one pair or six; ConfigError names the bad one."""
-    pairs = value
-    if isinstance(value, (list, tuple)) and len(value) == 2 and all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
-        pairs = (value,) * _N
-    if not (isinstance(pairs, (list, tuple)) and len(pairs) == _N):
-        raise ConfigError(f"EstimatorSettings.mode_range_hz: {value!r}; expected [low, high] in Hz "
-                          f"(or {_N} such pairs) with 0 < low < high")
-    out = []
-    for i, pair in enumerate(pairs, start=1):
-        try:
-            lo, hi = (float(v) for v in pair if not isinstance(v, bool))
-        except (TypeError, ValueError):
-            lo = hi = math.nan
-        if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
-            raise ConfigError(f"EstimatorSettings.mode_range_hz (strut {i}): {pair!r}; expected "
-                              "[low, high] in Hz with 0 < low < high")
-        out.append((lo, hi))
-    return tuple(out)
-
-
-def _optional_spec(kind: type, table: Mapping[str, Any], where: str) -> Any:
-    """``kind(**table)``, or None for ``enabled = false``; errors name ``where.key``."""
-    if not isinstance(table, Mapping):
-        raise ConfigError(f"{where}: {table!r}; expected a table")
-    values = dict(table)
-    if values.pop("enabled", True) is False:
-        return None
-    unknown = sorted(set(values) - {f.name for f in fields(kind)})
-    if unknown:
-        raise ConfigError(f"{where}.{unknown[0]}: unknown key; expected some of "
-                          f"{sorted(f.name for f in fields(kind))} or enabled")
-    try:
-        return kind(**values)
-    except (ConfigError, TypeError, ValueError) as exc:
-        raise ConfigError(f"{where}: {exc}") from exc
 
 
 def settings_values(config: Config) -> dict[str, Any]:
     """The :class:`EstimatorSettings` fields a model file's ``[estimator]`` table sets.
 
     Raises :class:`ConfigError` naming ``estimator.KEY`` for an unknown key or
-    a bad value; every field must be present (the shipped file sets them all,
-    a user file inherits what it does not set).
+    a bad value (:func:`hexapod.estimator_table.estimator_values`).
     """
-    table: Mapping[str, Any] = config.estimator
-    strut_tables = {f"strut{i}" for i in range(1, _N + 1)}
-    allowed = set(_MACHINE_KEYS) | _SPEC_KEYS | strut_tables | {"initial_std", "monitor", "faults"}
-    unknown = sorted(set(table) - allowed)
-    if unknown:
-        extra = "; strut tables are strut1 ... strut6" if unknown[0].startswith("strut") else ""
-        raise ConfigError(f"estimator.{unknown[0]}: unknown key{extra}; expected some of "
-                          f"{sorted(set(_MACHINE_KEYS) | _SPEC_KEYS | {'initial_std', 'strutN'})}")
-    missing = [k for k in (*_MACHINE_KEYS, "initial_std") if k not in table]
-    if missing:
-        raise ConfigError(f"estimator.{missing[0]}: missing; expected it in the model file")
-    values: dict[str, Any] = {k: table[k] for k in _MACHINE_KEYS}
-    if values["gate_probability"] is False:
-        values["gate_probability"] = None
-    stds = table["initial_std"]
-    if not isinstance(stds, Mapping):
-        raise ConfigError(f"estimator.initial_std: {stds!r}; expected a table of state = std")
-    other = stds.get("other")
-    values["initial_std"] = tuple((k, v) for k, v in stds.items() if k != "other")
-    if other is not None:
-        values["initial_std_other"] = other
-    shared = {k: table[k] for k in _SPEC_KEYS if k in table}
-    filters, ranges = [], []
-    for i in range(1, _N + 1):
-        # The accelerometer's own response is the sensor's data sheet, not a tuning.
-        sensor = config.accelerometers[i - 1]
-        response = {"accel_bandwidth_hz": sensor.bandwidth_hz,
-                    "accel_bandwidth_order": min(sensor.bandwidth_order, 4)}
-        override = table.get(f"strut{i}", {})
-        where = f"estimator.strut{i}" if override else "estimator"
-        if not isinstance(override, Mapping):
-            raise ConfigError(f"estimator.strut{i}: {override!r}; expected a table of overrides")
-        bad = sorted(set(override) - _SPEC_KEYS - {"mode_range_hz"})
-        if bad:
-            raise ConfigError(f"estimator.strut{i}.{bad[0]}: unknown key; expected some of "
-                              f"{sorted(_SPEC_KEYS | {'mode_range_hz'})}")
-        ranges.append(override.get("mode_range_hz", table["mode_range_hz"]))
-        override = {k: v for k, v in override.items() if k != "mode_range_hz"}
-        try:
-            filters.append(StrutModelSpec(**{**response, **shared, **override}))
-        except (ConfigError, TypeError, ValueError) as exc:
-            raise ConfigError(f"{where}: {exc}") from exc
-    values["filters"] = tuple(filters)
-    values["mode_range_hz"] = tuple(ranges)
-    for name, kind in (("monitor", MonitorSpec), ("faults", FaultSpec)):
-        values[name] = _optional_spec(kind, table.get(name, {}), f"estimator.{name}")
-    values["accelerometers"] = tuple(config.accelerometers)
-    values["encoders"] = tuple(config.encoders)
-    try:
-        EstimatorSettings(**values)
-    except ConfigError as exc:
-        raise ConfigError(f"estimator: {exc}") from exc
-    return values
+    return estimator_values(config.estimator, config.accelerometers, config.encoders)
 
 
 __all__ = ["ACCEL_UNITS", "CONSERVATIVE", "EstimatorSettings", "settings_values"]
