@@ -35,7 +35,7 @@ from kinematics import ik_jacobian, rt_to_xyzquat, tcp_adjoint, xyzquat_to_rt
 from kinematics.covariance import linear_tcp_covariance
 
 if TYPE_CHECKING:
-    from hexapod.pipeline.estimator import PoseEstimator
+    from hexapod.pipeline.streaming import StreamingEstimator
 
 
 #: A net encoder jump above this [m] is a slip of the count, flagged to the end of the run.
@@ -63,7 +63,7 @@ def _progress(n: int, enabled: bool):  # type: ignore[no-untyped-def]
     return tqdm(total=n, unit="sample", unit_scale=True, mininterval=0.5, leave=False)
 
 
-def check_accel_units(estimator: PoseEstimator, recording: Recording) -> None:
+def check_accel_units(estimator: StreamingEstimator, recording: Recording) -> None:
     """Refuse accelerometer columns whose rest level belongs to another unit.
 
     At rest (the first ``warmup_s``) a strut's accelerometer reads the gravity
@@ -100,7 +100,7 @@ def check_accel_units(estimator: PoseEstimator, recording: Recording) -> None:
             )
 
 
-def prepare_recording(estimator: PoseEstimator, recording: Recording, *, smooth: bool = False,
+def prepare_recording(estimator: StreamingEstimator, recording: Recording, *, smooth: bool = False,
                       progress: bool = False, identify: bool | None = None
                       ) -> tuple[Recording, RecordingSamples, FaultReport | None]:
     """Check ``recording``, correct its encoders, identify if asked, find its faults.
@@ -149,7 +149,7 @@ def prepare_recording(estimator: PoseEstimator, recording: Recording, *, smooth:
 
 
 def run_recording(
-    estimator: PoseEstimator, recording: Recording, *, smooth: bool = False,
+    estimator: StreamingEstimator, recording: Recording, *, smooth: bool = False,
     progress: bool = False, identify: bool | None = None,
 ) -> tuple[EstimatedTrajectory, EstimatedTrajectory | None]:
     """Estimate every sample of ``recording``: ``(causal, smoothed or None)``.
@@ -185,14 +185,14 @@ def run_recording(
                                      accels, estimator.solver)
 
 
-def _guard_accels(estimator: PoseEstimator, recording: Recording) -> np.ndarray:
+def _guard_accels(estimator: StreamingEstimator, recording: Recording) -> np.ndarray:
     """The recording's accelerometers in m/s² as the guard reads them (NaN where saturated),
     the same conversion as a streamed sample's."""
     acc, saturated = estimator.accelerations(recording.accels, recording.temperatures)
     return np.where(saturated, np.nan, acc)
 
 
-def run_recording_chunks(estimator: PoseEstimator, recording: Recording, chunk: int, *,
+def run_recording_chunks(estimator: StreamingEstimator, recording: Recording, chunk: int, *,
                          progress: bool = False, identify: bool | None = None
                          ) -> Iterator[EstimatedTrajectory]:
     """The causal estimate of ``recording`` in pieces of ``chunk`` samples (see
@@ -217,14 +217,14 @@ def run_recording_chunks(estimator: PoseEstimator, recording: Recording, chunk: 
             bar.close()
 
 
-def _tcp_poses(estimator: PoseEstimator, platform: np.ndarray) -> np.ndarray:
+def _tcp_poses(estimator: StreamingEstimator, platform: np.ndarray) -> np.ndarray:
     """TCP XYZQUAT ``(N, 7)`` of platform XYZQUAT ``(N, 7)`` (NaN rows stay NaN)."""
     T_pc = estimator.hexapod.geometry.T_platform_tcp
     R, p = xyzquat_to_rt(platform)
     return rt_to_xyzquat(R @ T_pc.rotation, p + R @ T_pc.translation)
 
 
-def _trajectory(estimator: PoseEstimator, t: np.ndarray, out: CausalArrays,
+def _trajectory(estimator: StreamingEstimator, t: np.ndarray, out: CausalArrays,
                 faults: object) -> EstimatedTrajectory:
     """The causal trajectory of the pass's arrays (``NO_POSE`` rows NaN)."""
     no_pose = (out.flags & PoseFlag.NO_POSE) != 0
@@ -235,7 +235,7 @@ def _trajectory(estimator: PoseEstimator, t: np.ndarray, out: CausalArrays,
                                out.variances, out.nis, out.flags, faults=faults)
 
 
-def _smoothed_poses(estimator: PoseEstimator, recording: Recording, causal: EstimatedTrajectory,
+def _smoothed_poses(estimator: StreamingEstimator, recording: Recording, causal: EstimatedTrajectory,
                     lengths_s: np.ndarray, variances_s: np.ndarray) -> EstimatedTrajectory:
     """FK and TCP covariance of the smoothed strut-end lengths and variances ``(N, 6)``."""
     n = len(recording)

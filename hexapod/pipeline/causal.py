@@ -38,7 +38,7 @@ from hexapod.pipeline.results import strut_flags
 from hexapod.pipeline.state import EstimatorState
 
 if TYPE_CHECKING:
-    from hexapod.pipeline.estimator import PoseEstimator
+    from hexapod.pipeline.streaming import StreamingEstimator
 
 #: Samples per call of the scan: large enough that the call's cost vanishes,
 #: small enough that its rows stay in cache.
@@ -170,7 +170,7 @@ class _Held:
 class _CausalPass:
     """One causal pass: the arrays it fills, the scans it uses, the covariance it may hold."""
 
-    def __init__(self, estimator: PoseEstimator, samples: RecordingSamples, history: bool) -> None:
+    def __init__(self, estimator: StreamingEstimator, samples: RecordingSamples, history: bool) -> None:
         self.estimator, self.samples, self.history = estimator, samples, history
         n = len(samples.t)
         self.out = CausalArrays.empty(0, estimator.context.n, history)
@@ -372,7 +372,7 @@ class _CausalPass:
             model, state.P_prior, state.P))  # type: ignore[arg-type]
 
 
-def causal_pass(estimator: PoseEstimator, samples: RecordingSamples, *, history: bool = False,
+def causal_pass(estimator: StreamingEstimator, samples: RecordingSamples, *, history: bool = False,
                 on_first: object = None, bar: object = None) -> tuple[CausalArrays, np.ndarray]:
     """Run the estimator over every sample (state reset first): the arrays and the F table.
 
@@ -387,7 +387,7 @@ def causal_pass(estimator: PoseEstimator, samples: RecordingSamples, *, history:
     return out, F
 
 
-def causal_chunks(estimator: PoseEstimator, samples: RecordingSamples, chunk: int, *,
+def causal_chunks(estimator: StreamingEstimator, samples: RecordingSamples, chunk: int, *,
                   on_first: object = None, bar: object = None) -> Iterator[tuple[int, CausalArrays]]:
     """:func:`causal_pass` (no history) ``chunk`` samples at a time: ``(start, arrays)`` pairs.
 

@@ -20,7 +20,7 @@ from hexapod.pipeline.kernels.context import Sample
 from hexapod.pipeline.results import strut_flags_rows
 
 if TYPE_CHECKING:
-    from hexapod.pipeline.estimator import PoseEstimator
+    from hexapod.pipeline.streaming import StreamingEstimator
 
 
 @dataclass(frozen=True)
@@ -55,7 +55,7 @@ def _finite(name: str, values: np.ndarray, unit: str) -> None:
         raise DataError(f"{name}[{i}] (leg {i + 1}): {values[k, i]} sample; expected finite {unit}")
 
 
-def recording_samples(estimator: PoseEstimator, recording: Recording,
+def recording_samples(estimator: StreamingEstimator, recording: Recording,
                       sensor_faulty: np.ndarray | None = None,
                       accel_faulty: np.ndarray | None = None) -> RecordingSamples:
     """The edge of every sample of ``recording`` (its encoders corrected already).

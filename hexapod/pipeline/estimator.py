@@ -25,6 +25,7 @@ from hexapod.encoder_corrections import EncoderCorrections
 from hexapod.io.recording import Recording
 from hexapod.io.results import PoseFlag
 from hexapod.model import Hexapod
+from hexapod.pipeline.batch import run_recording, run_recording_chunks
 from hexapod.pipeline.guard import StrutGuards
 from hexapod.pipeline.kernels.compiled_step import (
     CompiledStep,
@@ -358,8 +359,6 @@ class PoseEstimator:
         (:attr:`identification` holds what was found). With ``progress`` a
         tqdm bar is shown.
         """
-        from hexapod.pipeline.batch import run_recording
-
         causal, smoothed = run_recording(self, recording, smooth=smooth, progress=progress,
                                          identify=identify)
         return smoothed if smoothed is not None else causal
@@ -373,8 +372,6 @@ class PoseEstimator:
         report's window), so a caller writing them out holds one piece at a
         time (:func:`hexapod.pipeline.results.write_trajectory_chunks`).
         """
-        from hexapod.pipeline.batch import run_recording_chunks
-
         return run_recording_chunks(self, recording, chunk, progress=progress, identify=identify)
 
 
