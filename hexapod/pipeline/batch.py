@@ -28,6 +28,7 @@ from hexapod.io.results import PoseFlag
 from hexapod.pipeline.causal import CausalArrays, causal_chunks, causal_pass
 from hexapod.pipeline.edge import RecordingSamples, recording_samples
 from hexapod.pipeline.guard import StrutGuards, guard_trajectory
+from hexapod.pipeline.identify import identify_machine
 from hexapod.pipeline.prepass import ACCEL_FAULTS, encoder_steps, prepass
 from hexapod.pipeline.results import EstimatedTrajectory
 from hexapod.pipeline.smoothing import smooth_history
@@ -128,8 +129,6 @@ def prepare_recording(estimator: StreamingEstimator, recording: Recording, *, sm
     if identify or estimator.settings.faults is not None:
         before = prepass(estimator.hexapod, recording, estimator.settings, estimator.solver)
     if identify:
-        from hexapod.pipeline.identify import identify_machine
-
         estimator.set_model(identify_machine(estimator.hexapod, recording, estimator.settings,
                                              solver=estimator.solver, progress=progress,
                                              before=before))

@@ -16,17 +16,18 @@ from __future__ import annotations
 import os
 import warnings
 from collections.abc import Iterator
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from estimation.errors import ConfigError, DataError
+from hexapod.config import Config, load_config
 from hexapod.encoder_corrections import EncoderCorrections
 from hexapod.io.recording import Recording
 from hexapod.io.results import PoseFlag
 from hexapod.model import Hexapod
 from hexapod.pipeline.batch import run_recording, run_recording_chunks
 from hexapod.pipeline.guard import StrutGuards
+from hexapod.pipeline.identify import MachineIdentification, settings_with_model
 from hexapod.pipeline.kernels.compiled_step import (
     CompiledStep,
     build_compiled_step,
@@ -42,11 +43,6 @@ from hexapod.pipeline.settings import EstimatorSettings
 from hexapod.pipeline.state import EstimatorState
 from hexapod.pipeline.units import accelerations_si
 from kinematics.forward import ForwardSolver
-
-if TYPE_CHECKING:
-    from hexapod.config import Config
-    from hexapod.pipeline.identify import MachineIdentification
-
 
 _SIX = (6,)
 _FLOAT = np.dtype(np.float64)
@@ -116,8 +112,6 @@ class PoseEstimator:
                               "(Hexapod.default(), Hexapod.from_urdf(path))")
         self.hexapod = hexapod
         self.compiled_step = bool(compiled_step)
-        from hexapod.config import Config, load_config
-
         if isinstance(model, (str, os.PathLike)):
             model = load_config(model)
         if corrections is None:
@@ -158,8 +152,6 @@ class PoseEstimator:
 
     def set_model(self, model: MachineIdentification | Config | str | os.PathLike[str]) -> None:
         """Run the struts' identified models from now on (the state is kept: a stream goes on)."""
-        from hexapod.pipeline.identify import MachineIdentification, settings_with_model
-
         state = getattr(self, "state", None)
         self.settings = settings_with_model(self.settings, model)
         self.identification = model if isinstance(model, MachineIdentification) else None

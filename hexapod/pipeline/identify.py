@@ -22,6 +22,7 @@ from threadpoolctl import threadpool_limits
 
 from estimation.errors import ConfigError, DataError
 from estimation.filters.models import StrutModelSpec
+from hexapod.config import Config, load_config
 from hexapod.io.recording import Recording
 from hexapod.model import Hexapod
 from hexapod.pipeline.prepass import Prepass, prepass
@@ -69,7 +70,6 @@ def excited_window(recording: Recording, seconds: float) -> slice:
 
 if TYPE_CHECKING:
     from estimation.identification import StrutIdentification
-    from hexapod.config import Config
 
 
 @dataclass(frozen=True, eq=False)
@@ -251,8 +251,6 @@ def settings_with_model(
     """
     if isinstance(model, MachineIdentification):
         return settings.with_filters(model.settings.filters, model.settings.model_source)
-    from hexapod.config import Config, load_config
-
     if isinstance(model, (str, os.PathLike)):
         model = load_config(Path(model))
     if not isinstance(model, Config):
