@@ -12,10 +12,9 @@ names are re-exported here::
 
 from __future__ import annotations
 
-import importlib
-import sys
-from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from estimation._infra.lazy import lazy_attributes
 
 if TYPE_CHECKING:
     from estimation.compensation import (
@@ -159,7 +158,6 @@ __all__ = [
     "fuse_strut",
     "identify_strut",
     "innovation_whiteness",
-    "lazy_attributes",
     "monitor_step",
     "nees",
     "nis",
@@ -174,37 +172,6 @@ __all__ = [
     "strut_model",
     "tune",
 ]
-
-
-def lazy_attributes(
-    package: str, exports: dict[str, str], names: list[str]
-) -> tuple[Callable[[str], Any], Callable[[], list[str]]]:
-    """PEP 562 ``__getattr__`` and ``__dir__`` for a package that re-exports names lazily.
-
-    ``exports`` maps each public name to the module that defines it; the
-    first access imports that module and caches the name in the package.
-    Other names resolve to sub-modules (``package.name``). Used by this
-    package, :mod:`kinematics` and :mod:`hexapod`, so that importing any of
-    them (e.g. for ``hexapod --help``) does not load the numerical stack.
-    """
-
-    def get(name: str) -> Any:
-        module = exports.get(name)
-        if module is None:
-            try:
-                return importlib.import_module(f"{package}.{name}")
-            except ModuleNotFoundError as exc:
-                if exc.name != f"{package}.{name}":
-                    raise
-                raise AttributeError(f"module {package!r} has no attribute {name!r}") from None
-        value = getattr(importlib.import_module(module), name)
-        setattr(sys.modules[package], name, value)
-        return value
-
-    def listing() -> list[str]:
-        return sorted({*vars(sys.modules[package]), *names})
-
-    return get, listing
 
 
 __getattr__, __dir__ = lazy_attributes(__name__, _EXPORTS, __all__)

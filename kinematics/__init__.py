@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from estimation import lazy_attributes
+from estimation._infra.lazy import lazy_attributes
 
 if TYPE_CHECKING:
     from kinematics.assembly import (

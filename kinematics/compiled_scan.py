@@ -8,7 +8,7 @@ at the first row whose ``y[ok_index]`` is not 1 (leaving the state of the row
 before it in ``u``), and otherwise moves the output state into ``u`` and
 keeps the chosen entries of ``y`` in one output row. The C loop is compiled
 with the function's generated code into one cached library
-(:func:`kinematics.forward_codegen.compile_library`), so a row costs the
+(:func:`estimation._infra.compiled.compile_library`), so a row costs the
 function's arithmetic and two copies: no Python between rows.
 """
 
@@ -21,7 +21,8 @@ import warnings
 import casadi as ca
 import numpy as np
 
-from kinematics.forward_codegen import compile_library, generated_source
+from estimation._infra.compiled import compile_library
+from kinematics.forward_codegen import generated_source
 
 _DRIVER = """
 #include <stdlib.h>

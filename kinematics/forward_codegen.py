@@ -15,8 +15,8 @@ square system (see ``_normal_equations``), applied through a first-order retract
 
 Code generation: the C source is hashed (with the CasADi version and compiler
 flags) and the shared library cached under the user cache directory
-(``$XDG_CACHE_HOME`` or ``~/.cache``, sub-folder ``hexapod-pose/casadi``), so a
-geometry is compiled once per machine. When no C compiler is found, or
+(``$XDG_CACHE_HOME`` or ``~/.cache``, sub-folder ``hexapod-pose/casadi``;
+:mod:`estimation._infra.compiled`), so a geometry is compiled once per machine. When no C compiler is found, or
 compilation fails, the interpreted CasADi function is used instead.
 """
 
@@ -24,17 +24,14 @@ from __future__ import annotations
 
 import hashlib
 import os
-import platform
-import shutil
 import subprocess
-import tempfile
 import warnings
 from dataclasses import dataclass
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
+from estimation._infra.compiled import compile_library
 from kinematics import casadi_se3 as cse3
 from kinematics.model_anchors import ModelAnchors
 
@@ -44,8 +41,6 @@ N_STEPS = 4
 MAX_STEP = (1.0, 0.5)
 #: Relative ridge added to JᵀJ (see ``_normal_equations``).
 RIDGE = 1e-14
-#: -fno-math-errno lets sqrt compile inline; no flag changes IEEE semantics (NaN stays NaN).
-CFLAGS = ("-O3", "-fno-math-errno", "-fPIC", "-shared")
 
 
 def residual_and_jacobian(x: ca.SX, L: ca.SX, anchors: ModelAnchors) -> tuple[ca.SX, ca.SX]:
@@ -226,46 +221,6 @@ def build_newton_function(
         name, [x0, L], [x, ca.vertcat(*res_hist), kappa, jump],
         ["x0", "L"], ["x", "res", "kappa", "jump"],
     )
-
-
-def cache_dir() -> Path:
-    """Folder of the compiled Newton functions (created on demand)."""
-    root = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(root) / "hexapod-pose" / "casadi"
-
-
-def compile_library(name: str, source: str) -> Path | None:
-    """Compile C ``source`` to a cached shared library ``name_<hash>.so``; None without a compiler.
-
-    The cache key hashes the source with the CasADi version, the machine and
-    the compiler flags; a library is written under a temporary name and
-    renamed, so concurrent processes never load a partial file.
-
-    Raises
-    ------
-    OSError, subprocess.SubprocessError
-        The compiler failed.
-    """
-    cc = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
-    if cc is None:
-        return None
-    key = hashlib.sha256(
-        "\n".join([source, ca.__version__, platform.machine(), cc, *CFLAGS]).encode()
-    ).hexdigest()[:20]
-    folder = cache_dir()
-    folder.mkdir(parents=True, exist_ok=True)
-    lib = folder / f"{name}_{key}.so"
-    if not lib.exists():
-        with tempfile.TemporaryDirectory(dir=folder) as tmp:
-            src = Path(tmp) / f"{name}.c"
-            src.write_text(source)
-            out = Path(tmp) / lib.name
-            subprocess.run(
-                [cc, *CFLAGS, str(src), "-o", str(out), "-lm"],
-                check=True, capture_output=True, timeout=300,
-            )
-            os.replace(out, lib)
-    return lib
 
 
 def generated_source(f: ca.Function) -> str:

@@ -45,6 +45,9 @@ UPPER_ROOMS: dict[str, set[str]] = {
 }
 #: ``hexapod.io`` reads and writes tables; of ``hexapod`` it knows only the errors.
 IO_MAY_IMPORT = {"hexapod.io", "hexapod.errors"}
+#: The infrastructure all three packages use (lazy attributes, atomic writes, compiled
+#: libraries) sits below everything: of the project it knows only the errors.
+INFRA = "estimation._infra"
 
 
 def _module_name(path: Path) -> str:
@@ -181,6 +184,14 @@ def test_package_does_not_import_layers_above(package):
     offenders = [f"{_modules()[a].relative_to(ROOT)}:{line} imports {b}"
                  for a, edges in sorted(_graph().items()) if a.split(".")[0] == package
                  for b, line in sorted(edges.items()) if b.split(".")[0] in FORBIDDEN[package]]
+    assert not offenders, "\n".join(offenders)
+
+
+def test_infrastructure_imports_only_the_errors():
+    offenders = [f"{a}:{line} imports {b}" for a, edges in sorted(_graph().items())
+                 if a == INFRA or a.startswith(INFRA + ".")
+                 for b, line in sorted(edges.items())
+                 if b != "estimation.errors" and not b.startswith(INFRA)]
     assert not offenders, "\n".join(offenders)
 
 

@@ -30,9 +30,9 @@ import warnings
 
 import numpy as np
 
+from estimation._infra.compiled import compile_library
 from estimation.filters.smoother import rts_smooth_arrays
 from hexapod.pipeline.causal import CovarianceHistory
-from kinematics.forward_codegen import compile_library
 
 #: Change of the smoothed covariance (relative to its diagonal's scale) under
 #: which a stretch of one gain holds it: the round-off a converged recursion makes.

@@ -6,6 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from estimation._infra import compiled
 from estimation.errors import ConfigError
 from hexapod.workspace import DEFAULT_WORKSPACE
 from kinematics import forward_codegen
@@ -101,7 +102,7 @@ def test_interpreted_fallback_matches_compiled(hexapod, geometry):
 
 
 def test_no_compiler_falls_back(monkeypatch, geometry):
-    monkeypatch.setattr(forward_codegen.shutil, "which", lambda name: None)
+    monkeypatch.setattr(compiled.shutil, "which", lambda name: None)
     f = forward_codegen.build_newton_function(
         read_model_anchors(minimal_model(geometry.base_anchors, geometry.platform_anchors))
     )
