@@ -27,7 +27,7 @@ from typing import IO, Any
 
 from estimation.errors import HexapodError
 
-__all__ = ["OutputError", "atomic_write", "os_error_message"]
+__all__ = ["OutputError", "atomic_write", "os_error_message", "save_figure"]
 
 #: Exit status of a process ended by SIGTERM (128 + 15), as a shell reports it.
 SIGTERM_STATUS = 128 + signal.SIGTERM
@@ -121,3 +121,22 @@ def atomic_write(
             if isinstance(exc, OSError) and not isinstance(exc, HexapodError):
                 raise OutputError(f"{target}: cannot write ({os_error_message(exc)})") from exc
             raise
+
+
+def save_figure(figure: Any, path: str | os.PathLike[str], **options: Any) -> Path:
+    """``figure.savefig(path, **options)`` written through :func:`atomic_write`; return the path.
+
+    The format is the suffix's, as :meth:`matplotlib.figure.Figure.savefig`
+    infers it from a file name (no suffix: matplotlib's default format, its
+    suffix appended). Raises :class:`OutputError` as :func:`atomic_write`.
+    """
+    target = Path(path)
+    form = target.suffix[1:].lower()
+    if not form:
+        from matplotlib import rcParams
+
+        form = str(rcParams["savefig.format"])
+        target = target.with_name(f"{target.name}.{form}")
+    with atomic_write(target, "wb") as handle:
+        figure.savefig(handle, format=form, **options)
+    return target

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from estimation._infra.atomic import save_figure
 from estimation.errors import DataError
 from estimation.identification.result import StrutIdentification
 
@@ -75,6 +76,8 @@ def plot_identification(results: Sequence[StrutIdentification], path: str | Path
             ax_p.set_xlabel("frequency [Hz]")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    try:
+        save_figure(fig, path, dpi=90)
+    finally:
+        plt.close(fig)
     return path

@@ -18,6 +18,7 @@ from hexapod.budget.dynamic import DynamicBudget
 from hexapod.budget.montecarlo import Validation
 from hexapod.budget.static import StaticBudget
 from hexapod.budget.workspace import WorkspaceBudget
+from hexapod.io.safe_write import save_figure
 
 
 def plot_contributions(budget: StaticBudget, path: Path) -> None:
@@ -36,7 +37,7 @@ def plot_contributions(budget: StaticBudget, path: Path) -> None:
     fig.suptitle(f"Contributions at home; combined {1e6 * budget.combined_position_std:.1f} µm, "
                  f"{1e6 * budget.combined_orientation_std:.1f} µrad")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
 
 
 def _axis_label(axis: str) -> tuple[float, str]:
@@ -77,7 +78,7 @@ def plot_workspace(result: WorkspaceBudget, path: Path) -> None:
     fixed = ", ".join(f"{k}={v:g}" for k, v in result.grid.fixed.items()) or "other axes at home"
     fig.suptitle(f"Workspace slice {result.grid.axes[0]}-{result.grid.axes[1]} ({fixed})")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
 
 
 def plot_dynamic(budget: DynamicBudget, path: Path) -> None:
@@ -100,7 +101,7 @@ def plot_dynamic(budget: DynamicBudget, path: Path) -> None:
     bottom.set_xlim(1e-3, f[-1])  # below 1 mHz nothing happens at these rates
     fig.suptitle(f"Strut fusion filter: total {1e6 * budget.total_std:.2f} µm")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
 
 
 def plot_validation(validation: Validation, singular: Validation, path: Path) -> None:
@@ -120,7 +121,7 @@ def plot_validation(validation: Validation, singular: Validation, path: Path) ->
     ax.legend()
     ax.grid(which="both", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
 
 
 def plot_before_after(before: StaticBudget, after: StaticBudget, path: Path, *,
@@ -145,4 +146,4 @@ def plot_before_after(before: StaticBudget, after: StaticBudget, path: Path, *,
     ax.grid(axis="x", alpha=0.3)
     ax.legend(loc="lower right")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)

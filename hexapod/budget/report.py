@@ -29,6 +29,7 @@ from hexapod.budget.static import StaticBudget, static_budget
 from hexapod.budget.sweeps import SweepResult, design_grid, run_sweep
 from hexapod.budget.workspace import GridSpec, WorkspaceBudget, workspace_budget
 from hexapod.geometry import HexapodGeometry
+from hexapod.io.safe_write import atomic_write
 from hexapod.model import Hexapod
 
 #: Platform rotations about z [deg] at home height probing the singularity of the symmetric layout.
@@ -104,7 +105,7 @@ def _sweep(spec: BudgetSpec) -> SweepResult | None:
 
 # ---------------------------------------------------------------------------- tables
 def _write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
-    with path.open("w", newline="") as handle:
+    with atomic_write(path) as handle:
         writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
@@ -346,5 +347,6 @@ of each strut's approach.
                                             "reachable_pct")})}
 """
     path = out / "report.md"
-    path.write_text(text)
+    with atomic_write(path) as handle:
+        handle.write(text)
     return path

@@ -22,9 +22,10 @@ import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
-from estimation._infra.atomic import OutputError, atomic_write, os_error_message
+from estimation._infra.atomic import OutputError, atomic_write, os_error_message, save_figure
 
-__all__ = ["OutputError", "atomic_write", "check_output", "check_output_folder", "os_error_message"]
+__all__ = ["OutputError", "atomic_write", "check_output", "check_output_folder", "os_error_message",
+           "save_figure"]
 
 def _same(a: Path, b: Path) -> bool:
     try:

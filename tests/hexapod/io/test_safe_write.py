@@ -146,3 +146,22 @@ def test_a_bad_mode_is_an_output_error(tmp_path: Path) -> None:
     with pytest.raises(OutputError, match=r"mode: 'a'; expected 'w' \(text\) or 'wb' \(bytes\)"):
         with atomic_write(tmp_path / "x.txt", "a"):
             pass
+
+
+def test_a_figure_is_written_atomically_in_its_suffix_format(tmp_path: Path) -> None:
+    from matplotlib.figure import Figure
+
+    from hexapod.io.safe_write import save_figure
+
+    fig = Figure(figsize=(2, 2))
+    fig.subplots().plot([0, 1], [1, 0])
+    assert save_figure(fig, tmp_path / "a.png", dpi=50) == tmp_path / "a.png"
+    assert (tmp_path / "a.png").read_bytes().startswith(b"\x89PNG")
+    save_figure(fig, tmp_path / "b.svg")
+    assert b"<svg" in (tmp_path / "b.svg").read_bytes()
+    # A failing save (an unknown format) leaves the old file and no temporary file.
+    (tmp_path / "c.nope").write_text("old")
+    with pytest.raises(ValueError, match="nope"):
+        save_figure(fig, tmp_path / "c.nope")
+    assert (tmp_path / "c.nope").read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.png", "b.svg", "c.nope"]
