@@ -10,6 +10,8 @@ from typing import Any
 
 import numpy as np
 
+from hexapod.io import atomic_write
+
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
@@ -42,6 +44,8 @@ def write_results(name: str, figures: dict[str, Any], markdown: str) -> Path:
     RESULTS.mkdir(parents=True, exist_ok=True)
     payload = {"benchmark": name, "machine": machine_summary(), "figures": figures}
     path = RESULTS / f"{name}.json"
-    path.write_text(json.dumps(payload, indent=2, default=float) + "\n")
-    (RESULTS / f"{name}.md").write_text(markdown.rstrip() + "\n")
+    with atomic_write(path) as handle:
+        handle.write(json.dumps(payload, indent=2, default=float) + "\n")
+    with atomic_write(RESULTS / f"{name}.md") as handle:
+        handle.write(markdown.rstrip() + "\n")
     return path

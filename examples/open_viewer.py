@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from hexapod.io import write_results
+from hexapod.io import atomic_write, write_results
 from hexapod.model import Hexapod
 from hexapod.viewer import Viewer
 from hexapod.viewer.browser import screenshot
@@ -60,7 +60,8 @@ def synthetic_results(hexapod: Hexapod, folder: Path, n: int = 200, seed: int = 
                             np.zeros(n, dtype=np.int64))
     reference = folder / "reference.csv"
     header = "t,ref_x,ref_y,ref_z,ref_qx,ref_qy,ref_qz,ref_qw"
-    np.savetxt(reference, np.column_stack([t, truth]), delimiter=",", header=header, comments="")
+    with atomic_write(reference) as handle:
+        np.savetxt(handle, np.column_stack([t, truth]), delimiter=",", header=header, comments="")
     return results, reference
 
 

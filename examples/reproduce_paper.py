@@ -24,6 +24,7 @@ import json
 import sys
 from pathlib import Path
 
+from hexapod.io import atomic_write
 from hexapod.twin import StrutBedSpec
 from hexapod.twin.ladder import PAPER_FIGURES_M, paper_figure, run_ladder
 
@@ -50,7 +51,8 @@ def main(argv: list[str]) -> int:
     if args.out is not None:
         table = {"runs": args.runs, "position_std_m": position, "paper_m": PAPER_FIGURES_M,
                  "velocity_std_m_s": velocity, "nis_fraction_outside_95": ladder.nis_outside}
-        args.out.write_text(json.dumps(table, indent=2) + "\n")
+        with atomic_write(args.out) as handle:
+            handle.write(json.dumps(table, indent=2) + "\n")
     return 0
 
 

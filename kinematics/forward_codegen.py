@@ -16,8 +16,9 @@ square system (see ``_normal_equations``), applied through a first-order retract
 Code generation: the C source is hashed (with the CasADi version and compiler
 flags) and the shared library cached under the user cache directory
 (``$XDG_CACHE_HOME`` or ``~/.cache``, sub-folder ``hexapod-pose/casadi``;
-:mod:`estimation._infra.compiled`), so a geometry is compiled once per machine. When no C compiler is found, or
-compilation fails, the interpreted CasADi function is used instead.
+:mod:`estimation._infra.compiled`), so a geometry is compiled once per machine.
+When no C compiler is found, or compilation fails, the interpreted CasADi
+function is used instead.
 """
 
 from __future__ import annotations
