@@ -21,7 +21,6 @@ import numpy as np
 from benchmarks._results import median_seconds, write_results
 from estimation.filters.kalman import run_filter
 from estimation.filters.models import StrutModelSpec, strut_model
-from estimation.filters.reference import reference_filter
 from hexapod.twin.ladder import (
     PAPER_FIGURES_M,
     VARIANT_OF,
@@ -30,6 +29,7 @@ from hexapod.twin.ladder import (
     run_ladder,
 )
 from hexapod.twin.strut_bed import StrutBedSpec, simulate_strut_bed
+from tests.reference_filters import reference_filter
 
 
 def speed(n_batch: int = 1000, n_samples: int = 1000, n_reference: int = 1000) -> dict[str, float]:

@@ -3,7 +3,7 @@
 The pure functions (:func:`run_filter`, :func:`rts_smooth`, ...) work on
 arrays batched over leading axes; :class:`StrutFilter` is the step-by-step
 wrapper and :func:`fuse_strut` the whole-recording fusion. The
-``filterpy`` reference lives in :mod:`estimation.filters.reference`.
+``filterpy`` reference the tests compare them with is ``tests/reference_filters.py``.
 """
 
 from estimation.filters.kalman import (

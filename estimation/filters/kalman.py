@@ -3,7 +3,8 @@
 Shapes: states ``(..., n)``, covariances ``(..., n, n)``, measurements
 ``(..., m)``; the leading axes ``...`` are independent struts or runs and
 broadcast. The update uses the Joseph form, as ``filterpy`` does, so the
-numbers agree with :mod:`estimation.filters.reference` to rounding.
+numbers agree with the filterpy reference of the tests (``tests/reference_filters.py``) to
+rounding.
 
 A channel can be left out of an update (missing sample, gated outlier) with
 a boolean ``use`` mask: its row of ``H`` is zeroed and its innovation set to

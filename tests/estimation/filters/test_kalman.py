@@ -7,7 +7,7 @@ import pytest
 
 from estimation.errors import DataError
 from estimation.filters import StrutModelSpec, paper_model, run_filter, strut_model, update
-from estimation.filters.reference import reference_filter
+from tests.reference_filters import reference_filter
 
 P0_STRUT = np.diag([1e-12, 1e-6, 1e-2, 1e-11, 1e-6, 1e-12, 1e-8, 1e-4])
 

@@ -16,7 +16,7 @@ from estimation.filters import (
     steady_state,
     strut_model,
 )
-from estimation.filters.reference import reference_smoother
+from tests.reference_filters import reference_smoother
 
 
 @pytest.mark.parametrize("which", ["paper", "strut"])

@@ -3,7 +3,10 @@
 Used as the reference in tests and benchmarks: :func:`reference_filter` and
 :func:`reference_smoother` must give the numbers of
 :func:`estimation.filters.kalman.run_filter` and
-:func:`estimation.filters.smoother.rts_smooth` for one unbatched run.
+:func:`estimation.filters.smoother.rts_smooth` for one unbatched run. It lives
+under ``tests/``, not in the package: nothing the package runs uses it
+(``filterpy`` stays a dependency for the sigma points of
+:mod:`kinematics.covariance`).
 """
 
 from __future__ import annotations
