@@ -3,15 +3,22 @@
 from __future__ import annotations
 
 import shutil
+import sys
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import pytest
+import tomli_w
 
 from hexapod import Hexapod, ModelError
 from hexapod.workspace import DEFAULT_WORKSPACE
 from kinematics import xyzquat_to_se3
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
 
 
 def test_configuration_closes_every_loop(hexapod):
@@ -78,9 +85,10 @@ def test_urdf_missing_a_leg_is_rejected(tmp_path):
 def test_urdf_missing_a_closure_is_rejected(tmp_path):
     path = _copy_shipped(tmp_path)
     sidecar = path.with_suffix(".closures.toml")
-    text = sidecar.read_text()
-    start = text.index("[[closure]]\nleg = 5")
-    sidecar.write_text(text[:start] + text[text.index("[[closure]]\nleg = 6"):])
+    # Edited as data, not as text: the sidecar's layout is tomli-w's.
+    table = tomllib.loads(sidecar.read_text())
+    table["closure"] = [c for c in table["closure"] if c["leg"] != 5]
+    sidecar.write_text(tomli_w.dumps(table))
     with pytest.raises(ModelError, match=r"closure legs \[1, 2, 3, 4, 6\].*missing \[5\]"):
         Hexapod.from_urdf(path)
 
