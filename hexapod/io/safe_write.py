@@ -27,6 +27,7 @@ from estimation._infra.atomic import OutputError, atomic_write, os_error_message
 __all__ = ["OutputError", "atomic_write", "check_output", "check_output_folder", "os_error_message",
            "save_figure"]
 
+
 def _same(a: Path, b: Path) -> bool:
     try:
         if a.resolve() == b.resolve():
