@@ -164,8 +164,20 @@ def test_the_graph_sees_every_kind_of_import():
     graph = _graph()
     assert "hexapod.io.safe_write" in graph["hexapod.model_file"]  # inside a function
     assert "hexapod.pipeline.state" in graph["hexapod.pipeline.streaming"]  # under TYPE_CHECKING
-    assert "hexapod.io.recording" in graph["hexapod.io"]  # relative or absolute, a sub-module
+    assert "kinematics.compiled_scan" in graph["hexapod.pipeline.kernels.scan"]  # from package import module
+    assert "kinematics" in graph["hexapod.pipeline.kernels.context"]  # from package import name
     assert "hexapod.cli.main" in graph["hexapod.__main__"]
+    # No module imports relatively today; the resolution is checked on statements instead.
+    for statement, current, expected in [
+        ("from . import tables", "hexapod.io.recording", "hexapod.io"),
+        ("from .tables import read_table", "hexapod.io", "hexapod.io.tables"),
+        ("from ..pipeline import settings", "hexapod.io.recording", "hexapod.pipeline"),
+        ("from ..settings import ACCEL_UNITS", "hexapod.pipeline.kernels.scan", "hexapod.pipeline.settings"),
+        ("from ...io import tables", "hexapod.pipeline.kernels", "hexapod.io"),  # from a package
+    ]:
+        node = ast.parse(statement).body[0]
+        assert isinstance(node, ast.ImportFrom)
+        assert _absolute(node, current) == expected, statement
 
 
 def test_no_import_cycle_between_any_two_modules():
