@@ -178,6 +178,10 @@ def test_the_graph_sees_every_kind_of_import():
         node = ast.parse(statement).body[0]
         assert isinstance(node, ast.ImportFrom)
         assert _absolute(node, current) == expected, statement
+    # And the cycle finder on a small graph: a three-cycle, a two-cycle, a chain.
+    graph_ = {"a": {"b": 1}, "b": {"c": 1}, "c": {"a": 1, "d": 1}, "d": {"e": 1}, "e": {"d": 1},
+              "f": {"a": 1}}
+    assert sorted(_cycles(graph_)) == [["a", "b", "c"], ["d", "e"]]
 
 
 def test_no_import_cycle_between_any_two_modules():
