@@ -16,16 +16,18 @@ from __future__ import annotations
 import os
 import warnings
 from collections.abc import Iterator
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from estimation.errors import ConfigError, DataError
+from hexapod.config import Config, load_config
 from hexapod.encoder_corrections import EncoderCorrections
 from hexapod.io.recording import Recording
 from hexapod.io.results import PoseFlag
 from hexapod.model import Hexapod
+from hexapod.pipeline.batch import run_recording, run_recording_chunks
 from hexapod.pipeline.guard import StrutGuards
+from hexapod.pipeline.identify import MachineIdentification, settings_with_model
 from hexapod.pipeline.kernels.compiled_step import (
     CompiledStep,
     build_compiled_step,
@@ -36,17 +38,12 @@ from hexapod.pipeline.kernels.context import Sample, StepContext
 from hexapod.pipeline.kernels.numpy_step import numpy_step
 from hexapod.pipeline.kernels.scan import CompiledScan
 from hexapod.pipeline.monitor import ModelMonitor
+from hexapod.pipeline.prepass import Prepass
 from hexapod.pipeline.results import EstimatedTrajectory, PoseEstimate
 from hexapod.pipeline.settings import EstimatorSettings
 from hexapod.pipeline.state import EstimatorState
 from hexapod.pipeline.units import accelerations_si
 from kinematics.forward import ForwardSolver
-
-if TYPE_CHECKING:
-    from hexapod.config import Config
-    from hexapod.pipeline.identify import MachineIdentification
-    from hexapod.pipeline.prepass import Prepass
-
 
 _SIX = (6,)
 _FLOAT = np.dtype(np.float64)
@@ -116,8 +113,6 @@ class PoseEstimator:
                               "(Hexapod.default(), Hexapod.from_urdf(path))")
         self.hexapod = hexapod
         self.compiled_step = bool(compiled_step)
-        from hexapod.config import Config, load_config
-
         if isinstance(model, (str, os.PathLike)):
             model = load_config(model)
         if corrections is None:
@@ -158,8 +153,6 @@ class PoseEstimator:
 
     def set_model(self, model: MachineIdentification | Config | str | os.PathLike[str]) -> None:
         """Run the struts' identified models from now on (the state is kept: a stream goes on)."""
-        from hexapod.pipeline.identify import MachineIdentification, settings_with_model
-
         state = getattr(self, "state", None)
         self.settings = settings_with_model(self.settings, model)
         self.identification = model if isinstance(model, MachineIdentification) else None
@@ -359,8 +352,6 @@ class PoseEstimator:
         (:attr:`identification` holds what was found). With ``progress`` a
         tqdm bar is shown.
         """
-        from hexapod.pipeline.batch import run_recording
-
         causal, smoothed = run_recording(self, recording, smooth=smooth, progress=progress,
                                          identify=identify)
         return smoothed if smoothed is not None else causal
@@ -376,8 +367,6 @@ class PoseEstimator:
         time (:func:`hexapod.pipeline.results.write_trajectory_chunks`). ``before``: the
         recording's pre-pass when the caller has it (:func:`hexapod.pipeline.prepass.prepass`).
         """
-        from hexapod.pipeline.batch import run_recording_chunks
-
         return run_recording_chunks(self, recording, chunk, progress=progress, identify=identify,
                                     before=before)
 
