@@ -43,6 +43,7 @@ from typing import Any
 from estimation.filters.models import StrutModelSpec
 from estimation.sensors.accelerometer import AccelerometerSpec
 from estimation.sensors.encoder import EncoderSpec
+from hexapod.edge_rules import ACCEL_UNITS
 from hexapod.errors import ConfigError, HexapodError
 from hexapod.geometry import HexapodGeometry
 from hexapod.twin.strut_bed import MoveSpec, StrutBedSpec
@@ -55,7 +56,6 @@ else:  # pragma: no cover
 __all__ = ["ACCEL_UNITS", "DEFAULT_CONFIG", "Config", "FilterConfig", "load_config"]
 
 DEFAULT_CONFIG = Path(__file__).with_name("data") / "default.toml"
-ACCEL_UNITS = ("m/s2", "g", "V")
 N_STRUTS = 6
 #: Sections of a model file.
 SECTIONS: tuple[str, ...] = ("geometry", "actuators", "sensors", "estimator", "identification",

@@ -1,8 +1,10 @@
-"""Length units at the edges: the factor that turns a user's table into metres.
+"""Poses in a user's units: XYZ in a length unit and three Euler angles.
 
 Everything inside the project is SI; functions that read a user's numbers take
-``units=`` and convert once, here. Poses as users write them (``X Y Z`` in their unit and
-three Euler angles in their convention) convert with :func:`pose_from_table` and
+``units=`` and convert once, with the length factors of the edge rules
+(:data:`hexapod.edge_rules.LENGTH_UNITS`, :func:`length_factor`, re-exported
+here). Poses as users write them (``X Y Z`` in their unit and three Euler
+angles in their convention) convert with :func:`pose_from_table` and
 :func:`pose_to_table`.
 """
 
@@ -11,25 +13,10 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from hexapod.errors import ConfigError, DataError
+from hexapod.edge_rules.units import LENGTH_UNITS, length_factor
+from hexapod.errors import DataError
 from kinematics.euler import from_euler, to_euler
 from kinematics.se3 import as_xyzquat
-
-#: Metres per unit.
-LENGTH_UNITS: dict[str, float] = {
-    "m": 1.0,
-    "mm": 1e-3,
-    "um": 1e-6,
-    "inch": 0.0254,
-}
-
-
-def length_factor(units: str) -> float:
-    """Metres per ``units`` (one of :data:`LENGTH_UNITS`); ``ConfigError`` otherwise."""
-    try:
-        return LENGTH_UNITS[units]
-    except (KeyError, TypeError):
-        raise ConfigError(f"units: {units!r}; expected one of {sorted(LENGTH_UNITS)}") from None
 
 
 def pose_from_table(
@@ -54,3 +41,6 @@ def pose_to_table(
     return np.concatenate(
         [x[..., :3] / length_factor(units), to_euler(seq, x, degrees=degrees)], axis=-1
     )
+
+
+__all__ = ["LENGTH_UNITS", "length_factor", "pose_from_table", "pose_to_table"]

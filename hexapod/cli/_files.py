@@ -15,7 +15,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    import numpy as np
 
     from hexapod.io import Recording
     from hexapod.model import Hexapod
@@ -28,7 +27,6 @@ __all__ = [
     "check_six_strut_units",
     "command_line",
     "convert_recording",
-    "gravity_along_struts",
     "nonnegative_int",
     "note",
     "positive_float",
@@ -37,6 +35,8 @@ __all__ = [
 #: The twin's toolpaths (``hexapod.twin.toolpath.TOOLPATHS``, which a test holds equal),
 #: spelt out here so that building the parser does not import the twin.
 TOOLPATH_NAMES: tuple[str, ...] = ("circle", "helix", "moves", "sweep")
+#: The edge rules' units of a recording (``hexapod.edge_rules.RECORDING_LENGTH_UNITS`` and
+#: ``TIME_UNITS``, which a test holds equal), spelt out for the same reason.
 LENGTH_UNITS: tuple[str, ...] = ("m", "mm", "um")
 TIME_UNITS: tuple[str, ...] = ("s", "ms", "us")
 
@@ -126,49 +126,30 @@ def check_output_folder(
 
 
 def convert_recording(recording: Recording, *, time_units: str = "s",
-                      length_units: str = "m") -> Recording:
-    """``recording`` with ``t`` and the encoders converted to s and m (unchanged if already)."""
-    from hexapod.io import Recording, check_time
-    from hexapod.io.units import LENGTH_SCALES, TIME_SCALES
+                      length_units: str = "m", rules: Any = None) -> Recording:
+    """``recording`` with ``t`` and the encoders converted to s and m (unchanged if already);
+    ``rules`` the :class:`hexapod.edge_rules.TimeRules` its notes are worded by."""
+    from hexapod.edge_rules import LENGTH_UNITS, TIME_UNITS, check_time
+    from hexapod.io import Recording
 
     if time_units == "s" and length_units == "m":
         return recording
-    t = recording.t * TIME_SCALES[time_units]
-    # The gap notes were worded in the file's unit; say them again in seconds.
-    notes = check_time(t, recording.source, max_gap_factor=None).notes(recording.source)
-    return Recording(t=t, encoders=recording.encoders * LENGTH_SCALES[length_units],
+    t = recording.t * TIME_UNITS[time_units]
+    # The gap notes were worded in the file's unit; say them again in seconds
+    # (the steps' ratios to the median, hence their kinds, do not change).
+    notes = check_time(t, recording.source, rules=rules).notes(recording.source)
+    return Recording(t=t, encoders=recording.encoders * LENGTH_UNITS[length_units],
                      accels=recording.accels, temperatures=recording.temperatures,
                      reference=recording.reference, source=recording.source, notes=notes)
 
 
-def gravity_along_struts(hexapod: Hexapod) -> np.ndarray:
-    """``(6,)`` rest reading of each axial accelerometer at the home pose [m/s²]: ``-u_i·g``."""
-    import numpy as np
-
-    from kinematics import GRAVITY_BASE, strut_directions
-
-    g = hexapod.geometry
-    u = strut_directions(g.base_anchors, g.platform_anchors, g.home_pose)
-    return -np.einsum("ij,j->i", u, np.asarray(GRAVITY_BASE, dtype=float))
-
-
 def check_six_strut_units(recording: Recording, hexapod: Hexapod, *, accel_units: str,
-                          accelerometers: Any = None) -> None:
-    """Unit sanity of a six-strut recording for ``hexapod`` (see :mod:`hexapod.io.units`)."""
-    import numpy as np
+                          accelerometers: Any, warmup_s: float) -> None:
+    """Unit sanity of a six-strut recording for ``hexapod`` (see :mod:`hexapod.edge_rules.units`)."""
+    from hexapod.edge_rules import check_accel_units, check_lengths, check_time_unit
 
-    from hexapod.io.units import check_units
-
-    volts = None
-    if accelerometers is not None:
-        from estimation.sensors.accelerometer import volts_to_acceleration
-
-        specs = tuple(accelerometers)
-
-        def volts(levels: np.ndarray) -> np.ndarray:
-            return np.array([float(volts_to_acceleration(v, s)) for v, s in zip(levels, specs,
-                                                                                  strict=True)])
     g = hexapod.geometry
-    check_units(recording.t, recording.encoders, recording.accels,
-                stroke=(g.length_min, g.length_max), gravity_along_struts=gravity_along_struts(hexapod),
-                accel_units=accel_units, volts_to_m_s2=volts, source=recording.source)
+    check_time_unit(recording.t, source=recording.source)
+    check_lengths(recording.encoders, (g.length_min, g.length_max), source=recording.source)
+    check_accel_units(recording.t, recording.accels, g, accel_units=accel_units,
+                      accelerometers=accelerometers, warmup_s=warmup_s, source=recording.source)

@@ -116,7 +116,6 @@ def run(args: argparse.Namespace) -> int:
     from hexapod.pipeline.results import write_trajectory
     from hexapod.pipeline.settings import EstimatorSettings
 
-    recording = read_recording(args.recording)
     config = load_config(args.config)
     hexapod = Hexapod.from_geometry(config.geometry)
     settings = EstimatorSettings.from_config(config)
@@ -126,14 +125,18 @@ def run(args: argparse.Namespace) -> int:
     settings = settings.with_changes(**changes)
     if args.model is not None:
         settings = settings_with_model(settings, args.model)
+    # Read by the time rules the estimator will run with: a file it accepts is read.
+    recording = read_recording(args.recording, rules=settings.time_rules)
     recording = _files.convert_recording(recording, time_units=args.time_units,
-                                         length_units=args.length_units)
+                                         length_units=args.length_units,
+                                         rules=settings.time_rules)
     corrections = EncoderCorrections.from_config(config)
     if corrections.active:
         recording = corrections.apply(recording)
         _files.note(f"encoders corrected by the model file: {corrections.describe()}")
     _files.check_six_strut_units(recording, hexapod, accel_units=settings.accel_units,
-                                 accelerometers=settings.accelerometers)
+                                 accelerometers=settings.accelerometers,
+                                 warmup_s=settings.warmup_s)
     for line in recording.notes:
         _files.note(line)
     progress = len(recording) > PROGRESS_MIN_SAMPLES

@@ -169,10 +169,10 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from hexapod.config import load_config
+    from hexapod.edge_rules import check_time_unit
     from hexapod.io.metadata import make_metadata
     from hexapod.io.strut_recording import read_strut_recording
     from hexapod.io.tables import write_table_atomic
-    from hexapod.io.units import check_time_unit
 
     config = load_config(args.config)
     recording = read_strut_recording(args.recording, time_units=args.time_units,

@@ -6,13 +6,14 @@
   ``__metadata__`` entry of an ``.npz``): command, version, units, flags, ``extra``.
 - :mod:`hexapod.io.safe_write`: atomic writes, never onto an input; :class:`OutputError`.
 - :mod:`hexapod.io.recording`, :mod:`hexapod.io.results`: the two formats.
-- :mod:`hexapod.io.units`: unit sanity of a recording at the edge.
+- ``check_time``, ``check_units``: the edge rules (:mod:`hexapod.edge_rules`), re-exported.
 
 Every public function raises the project's own errors
 (:class:`~hexapod.errors.DataError` for bad content,
 :class:`OutputError` for a file that cannot be written).
 """
 
+from hexapod.edge_rules import TimeBase, check_time, check_units
 from hexapod.io.metadata import make_metadata, read_metadata, sidecar_path
 from hexapod.io.recording import (
     ACCEL_COLUMNS,
@@ -21,8 +22,6 @@ from hexapod.io.recording import (
     REQUIRED_COLUMNS,
     TEMPERATURE_COLUMNS,
     Recording,
-    TimeBase,
-    check_time,
     read_recording,
     recording_from_columns,
     recording_units,
@@ -44,7 +43,6 @@ from hexapod.io.results import (
 )
 from hexapod.io.safe_write import OutputError, atomic_write, check_output, check_output_folder
 from hexapod.io.tables import SUFFIXES, read_table, write_table_atomic
-from hexapod.io.units import check_units
 
 __all__ = [
     "ACCEL_COLUMNS",

@@ -8,12 +8,11 @@ ref_qw`` (the reference pose base -> TCP: a laser tracker, or simulation truth).
 
 A recording that cannot be estimated honestly is rejected here with a
 :class:`~hexapod.errors.DataError` naming the file, the 1-based data row and
-the column: a missing column, a NaN or infinite cell, a time that does not
-increase (a duplicated row), a step much shorter than the others, or a gap
-longer than a configurable limit. Real acquisition data are irregular: steps
-within ``jitter`` (default ±5 %) of the median step are regular, and longer
-gaps up to ``max_gap_factor`` median steps (default 10) are accepted and
-reported in :attr:`Recording.notes` (see :func:`check_time`).
+the column: a missing column, a NaN or infinite cell, or a time that does not
+increase (a duplicated row). Real acquisition data are irregular: the time
+base is judged by the estimator's own rule (:mod:`hexapod.edge_rules`), so
+irregular steps and gaps, which the estimator flags and restarts across, are
+accepted and reported in :attr:`Recording.notes`.
 Sensor faults that leave the rest usable (a saturated accelerometer, an encoder
 spike, a strut out of its stroke) are not errors of
 the file: the estimator flags those samples.
@@ -31,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from estimation.errors import DataError
+from hexapod.edge_rules.time_base import TimeRules, check_time
 from hexapod.io.metadata import make_metadata
 from hexapod.io.tables import read_table, write_table_atomic
 
@@ -42,10 +42,6 @@ REFERENCE_COLUMNS: tuple[str, ...] = tuple(
 )
 REQUIRED_COLUMNS: tuple[str, ...] = ("t", *ENCODER_COLUMNS, *ACCEL_COLUMNS)
 
-#: A step within this fraction of the median step is regular (timestamp jitter).
-DEFAULT_JITTER = 0.05
-#: A gap longer than this many median steps is an error (shorter ones are reported).
-DEFAULT_MAX_GAP_FACTOR = 10.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -172,127 +168,18 @@ def _check_finite(table: dict[str, np.ndarray], names: list[str], source: str) -
             )
 
 
-@dataclass(frozen=True)
-class TimeBase:
-    """What :func:`check_time` found in a time column.
-
-    Attributes
-    ----------
-    median_step
-        Median step [s].
-    max_jitter
-        Largest relative departure of a regular step from the median.
-    gaps
-        ``(row, step)`` of each accepted gap: the 1-based data row after the
-        gap and the step [s] before it.
-    """
-
-    median_step: float
-    max_jitter: float
-    gaps: tuple[tuple[int, float], ...] = ()
-
-    def notes(self, source: str) -> tuple[str, ...]:
-        """One line describing the accepted gaps, or nothing."""
-        if not self.gaps:
-            return ()
-        row, step = max(self.gaps, key=lambda gap: gap[1])
-        return (f"{source}: {len(self.gaps)} gap(s) in column 't' accepted, the longest "
-                f"{step * 1e3:.6g} ms ({step / self.median_step:.3g} median steps) before row {row}",)
-
-
-def check_time(
-    t: np.ndarray,
-    source: str = "<memory>",
-    *,
-    jitter: float = DEFAULT_JITTER,
-    max_gap_factor: float | None = DEFAULT_MAX_GAP_FACTOR,
-) -> TimeBase:
-    """Check the time column ``t`` [s], ``(N,)``, of a recording.
-
-    Parameters
-    ----------
-    t
-        Sample times [s].
-    source
-        File name for the messages.
-    jitter
-        Steps within ``median · (1 ± jitter)`` are regular; a shorter step is
-        an error (an irregular or corrupted time base), a longer one a gap.
-    max_gap_factor
-        Gaps up to this many median steps are accepted and reported in the
-        returned :class:`TimeBase`; a longer one is an error. ``None`` accepts
-        any gap.
-
-    Returns
-    -------
-    TimeBase
-        The median step, the largest jitter seen and the accepted gaps.
-
-    Raises
-    ------
-    DataError
-        Naming the 1-based row of the first bad step: fewer than 2 rows, a
-        step <= 0 (time going backwards or a duplicated row), a step shorter
-        than ``median · (1 - jitter)``, a gap over ``max_gap_factor`` steps;
-        or a bad ``jitter``/``max_gap_factor``.
-    """
-    if not 0.0 <= jitter < 1.0:
-        raise DataError(f"jitter: {jitter!r}; expected 0 <= jitter < 1 (a fraction of the median step)")
-    if max_gap_factor is not None and not max_gap_factor >= 1.0 + jitter:
-        raise DataError(f"max_gap_factor: {max_gap_factor!r}; expected >= 1 + jitter = {1 + jitter:g}")
-    t = _floats(t, "t", source)
-    if t.ndim != 1:
-        raise DataError(f"{source}: t has shape {t.shape}; expected (N,)")
-    if t.shape[0] < 2:
-        raise DataError(f"{source}: {t.shape[0]} row(s); expected at least 2 samples")
-    steps = np.diff(t)
-    bad = np.flatnonzero(~(steps > 0.0))
-    if bad.size:
-        row = bad[0] + 2
-        kind = "duplicated row" if steps[bad[0]] == 0.0 else "time goes backwards"
-        raise DataError(
-            f"{source}: row {row}, column 't': {float(t[row - 1])!r} s after {float(t[row - 2])!r} s "
-            f"({kind}); expected strictly increasing time"
-        )
-    median = float(np.median(steps))
-    ratio = steps / median
-    short = np.flatnonzero(ratio < 1.0 - jitter)
-    if short.size:
-        row = short[0] + 2
-        raise DataError(
-            f"{source}: row {row}, column 't': step {steps[short[0]] * 1e3:.6g} ms is "
-            f"{ratio[short[0]]:.3g}x the median {median * 1e3:.6g} ms; expected within "
-            f"±{jitter:.0%} of it (an irregular time base?)"
-        )
-    long = np.flatnonzero(ratio > 1.0 + jitter)
-    if max_gap_factor is not None:
-        over = long[ratio[long] > max_gap_factor]
-        if over.size:
-            row = over[0] + 2
-            raise DataError(
-                f"{source}: row {row}, column 't': gap of {steps[over[0]] * 1e3:.6g} ms is "
-                f"{ratio[over[0]]:.3g}x the median step {median * 1e3:.6g} ms; expected at most "
-                f"{max_gap_factor:g}x (max_gap_factor)"
-            )
-    regular = np.abs(ratio[np.abs(ratio - 1.0) <= jitter] - 1.0)
-    return TimeBase(
-        median_step=median,
-        max_jitter=float(regular.max()) if regular.size else 0.0,
-        gaps=tuple((int(k) + 2, float(steps[k])) for k in long),
-    )
-
-
 def recording_from_columns(
     table: dict[str, np.ndarray],
     source: str = "<memory>",
     *,
-    jitter: float = DEFAULT_JITTER,
-    max_gap_factor: float | None = DEFAULT_MAX_GAP_FACTOR,
+    rules: TimeRules | None = None,
 ) -> Recording:
     """Build and check a :class:`Recording` from named ``(N,)`` columns.
 
-    Extra columns are ignored. See :func:`check_time` for ``jitter`` and
-    ``max_gap_factor``; accepted gaps are described in ``Recording.notes``.
+    Extra columns are ignored. The time base is judged by
+    :func:`hexapod.edge_rules.check_time` with ``rules`` (default: the shipped
+    model file's, as the estimator judges it); irregular steps and gaps are
+    accepted and described in ``Recording.notes``.
     """
     if not isinstance(table, Mapping):
         raise DataError(f"{source}: table is a {type(table).__name__}; expected a mapping "
@@ -311,7 +198,7 @@ def recording_from_columns(
     used += list(REFERENCE_COLUMNS) if reference is not None else []
     _check_finite(table, used, source)
     t = np.asarray(table["t"], dtype=float)
-    time_base = check_time(t, source, jitter=jitter, max_gap_factor=max_gap_factor)
+    time_base = check_time(t, source, rules=rules)
     if reference is not None:
         norms = np.linalg.norm(reference[:, 3:], axis=1)
         bad = np.flatnonzero(np.abs(norms - 1.0) > 1e-6)
@@ -334,22 +221,24 @@ def recording_from_columns(
 def read_recording(
     path: str | os.PathLike[str],
     *,
-    jitter: float = DEFAULT_JITTER,
-    max_gap_factor: float | None = DEFAULT_MAX_GAP_FACTOR,
+    rules: TimeRules | None = None,
 ) -> Recording:
     """Read and check a six-strut recording (``.csv`` or ``.npz``).
+
+    ``rules``: the time rules of the model file the recording will be
+    estimated with (default: the shipped file's); see
+    :func:`recording_from_columns`.
 
     Raises
     ------
     DataError
         Naming the file, the 1-based data row and the column: an unreadable
         cell, a missing column, NaN/inf, a non-increasing time or duplicated
-        row, an irregular step or a long gap (see :func:`check_time`), a bad
-        reference quaternion.
+        row (see :func:`hexapod.edge_rules.check_time`), a bad reference
+        quaternion.
     """
     table = read_table(path)
-    return recording_from_columns(table, Path(path).name, jitter=jitter,
-                                  max_gap_factor=max_gap_factor)
+    return recording_from_columns(table, Path(path).name, rules=rules)
 
 
 def recording_units(accel_unit: str = "m/s2") -> dict[str, tuple[str, str]]:

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
+from hexapod.edge_rules import LENGTH_UNITS, RECORDING_LENGTH_UNITS, TIME_UNITS
 from hexapod.errors import DataError
 from hexapod.io.tables import read_table
-from hexapod.io.units import LENGTH_SCALES, TIME_SCALES
 
 __all__ = ["StrutRecording", "read_strut_recording"]
 
@@ -45,7 +45,7 @@ def read_strut_recording(path: str | os.PathLike[str], *, time_units: str = "s",
     time_units, length_units
         Units of ``t`` (``"s"``, ``"ms"``, ``"us"``) and of ``encoder`` and
         ``reference`` (``"m"``, ``"mm"``, ``"um"``), converted to SI here
-        (:func:`hexapod.io.units.check_time_unit` then tells whether the
+        (:func:`hexapod.edge_rules.check_time_unit` then tells whether the
         result is plausible).
 
     Raises
@@ -54,10 +54,10 @@ def read_strut_recording(path: str | os.PathLike[str], *, time_units: str = "s",
         Missing file or column, unknown column, NaN time or temperature, an
         unknown unit name.
     """
-    if time_units not in TIME_SCALES:
-        raise DataError(f"time_units: {time_units!r}; expected one of {tuple(TIME_SCALES)}")
-    if length_units not in LENGTH_SCALES:
-        raise DataError(f"length_units: {length_units!r}; expected one of {tuple(LENGTH_SCALES)}")
+    if time_units not in TIME_UNITS:
+        raise DataError(f"time_units: {time_units!r}; expected one of {tuple(TIME_UNITS)}")
+    if length_units not in RECORDING_LENGTH_UNITS:
+        raise DataError(f"length_units: {length_units!r}; expected one of {RECORDING_LENGTH_UNITS}")
     path = Path(path)
     columns = read_table(path)
     missing = [name for name in REQUIRED if name not in columns]
@@ -73,8 +73,8 @@ def read_strut_recording(path: str | os.PathLike[str], *, time_units: str = "s",
             row = int(np.argmax(~np.isfinite(columns[name])))
             raise DataError(f"{path}: row {row + 1}, column {name!r}: "
                             f"{columns[name][row]}; expected a finite value")
-    t = columns["t"] * TIME_SCALES[time_units]
-    scale = LENGTH_SCALES[length_units]
+    t = columns["t"] * TIME_UNITS[time_units]
+    scale = LENGTH_UNITS[length_units]
     reference = columns.get("reference")
     return StrutRecording(t=t, encoder=columns["encoder"] * scale, accel=columns["accel"],
                           temperature=columns.get("temperature"),

@@ -14,8 +14,9 @@ one per strut, batched over the six):
 
 :class:`BankModel` is the model discretised for one time step; the filters
 discretise every step exactly with its own length (van Loan), so
-:func:`bank_model` caches one per distinct step (to 1e-6 of it: a 1 ms step
-known to 1 ns; the position error of that rounding is below 1 nm at 1 m/s).
+:func:`bank_model` caches one per distinct step, rounded by
+:func:`hexapod.edge_rules.step_key` (to 1e-6 of it: a 1 ms step known to 1 ns;
+the position error of that rounding is below 1 nm at 1 m/s).
 
 Each channel is gated on its own NIS ``y_j² / S_jj`` (χ²₁). After
 ``max_rejections`` consecutive rejected encoder readings on a strut the next
@@ -34,11 +35,10 @@ import numpy as np
 from estimation.filters.kalman import innovation, update
 from estimation.filters.models import StateSpaceModel, StrutModelSpec, strut_model
 from estimation.filters.steady_state import steady_state
+from hexapod.edge_rules.time_base import DT_RESOLUTION, step_key
 
 #: Filter modes of the bank.
 FILTER_MODES: tuple[str, ...] = ("full", "steady")
-#: Relative resolution of the step length under which two steps share a model.
-DT_RESOLUTION = 1e-6
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,12 +83,6 @@ class BankModel:
     def mode(self) -> str:
         """``"full"`` or ``"steady"``."""
         return "full" if self.K is None else "steady"
-
-
-def step_key(dt: float) -> float:
-    """``dt`` [s] rounded to :data:`DT_RESOLUTION` of itself: the cache key of its model."""
-    scale = 10.0 ** np.floor(np.log10(dt))
-    return float(np.round(dt / scale / DT_RESOLUTION) * DT_RESOLUTION * scale)
 
 
 @functools.lru_cache(maxsize=4096)

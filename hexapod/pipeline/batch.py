@@ -22,7 +22,8 @@ import pinocchio as pin
 
 from estimation.errors import ConfigError, DataError
 from estimation.faults import FaultReport, SensorFault
-from estimation.sensors.units import STANDARD_GRAVITY
+from hexapod.edge_rules import check_accel_units as edge_check_accel_units
+from hexapod.edge_rules import check_time
 from hexapod.io.recording import Recording
 from hexapod.io.results import PoseFlag
 from hexapod.pipeline.causal import CausalArrays, causal_chunks, causal_pass
@@ -64,40 +65,14 @@ def _progress(n: int, enabled: bool):  # type: ignore[no-untyped-def]
 
 
 def check_accel_units(estimator: PoseEstimator, recording: Recording) -> None:
-    """Refuse accelerometer columns whose rest level belongs to another unit.
-
-    At rest (the first ``warmup_s``) a strut's accelerometer reads the gravity
-    along the strut, ``c0`` (about 9.1 m/s² on the default machine): ``c0`` in
-    m/s², ``c0/g`` in g, ``zero_g_v + sensitivity·c0/g`` in V. The rest mean
-    is compared with all three levels, and a mean closest to another unit's
-    level (and off its own by over 20 % of ``c0``) is an error. A mean near
-    ``-c0`` is a flipped axis.
-    """
-    rest = max(int(estimator.settings.warmup_s / recording.dt), 1)
-    unit = estimator.settings.accel_units
-    for i, spec in enumerate(estimator.settings.accelerometers):
-        c0 = float(estimator.state.c0[i])
-        levels = {"m/s2": c0, "g": c0 / STANDARD_GRAVITY,
-                  "V": spec.zero_g_v + spec.sensitivity_v_per_g * c0 / STANDARD_GRAVITY}
-        mean = float(np.mean(recording.accels[:rest, i]))
-        closest = min(levels, key=lambda name: abs(mean - levels[name]))
-        scale = {"m/s2": 1.0, "g": STANDARD_GRAVITY,
-                 "V": STANDARD_GRAVITY / spec.sensitivity_v_per_g}[unit]
-        mismatch = abs(mean - levels[unit]) * scale
-        flipped = {"m/s2": -c0, "g": -c0 / STANDARD_GRAVITY,
-                   "V": spec.zero_g_v - spec.sensitivity_v_per_g * c0 / STANDARD_GRAVITY}[unit]
-        if mismatch > 0.2 * abs(c0) and abs(mean - flipped) * scale < 0.2 * abs(c0):
-            raise DataError(
-                f"{recording.source}: column 'acc{i + 1}': rest mean {mean:.4g} {unit} is minus the "
-                f"gravity along strut {i + 1} ({levels[unit]:.4g} expected): the accelerometer "
-                "axis is flipped (mounted backwards?); negate the column"
-            )
-        if closest != unit and mismatch > 0.2 * abs(c0):
-            raise DataError(
-                f"{recording.source}: column 'acc{i + 1}': rest mean {mean:.4g} looks like "
-                f"{closest} (expected about {levels[closest]:.4g}), not {unit} (expected about "
-                f"{levels[unit]:.4g}); set the accelerometer unit to {closest!r}"
-            )
+    """Refuse accelerometer columns whose rest level belongs to another unit or a flipped
+    axis: :func:`hexapod.edge_rules.check_accel_units` with the estimator's machine and sensors
+    (the command line's check, the same numbers)."""
+    settings = estimator.settings
+    edge_check_accel_units(recording.t, recording.accels, estimator.hexapod.geometry,
+                           accel_units=settings.accel_units,
+                           accelerometers=settings.accelerometers,
+                           warmup_s=settings.warmup_s, source=recording.source)
 
 
 def prepare_recording(estimator: PoseEstimator, recording: Recording, *, smooth: bool = False,
@@ -117,6 +92,10 @@ def prepare_recording(estimator: PoseEstimator, recording: Recording, *, smooth:
     if smooth and estimator.settings.filter_mode != "full":
         raise ConfigError("smooth: needs filter_mode 'full' (the steady filter keeps no "
                           "covariance history)")
+    # Before the pre-pass and identification: a time that does not increase (the reader's
+    # rule and message, naming the row) or a column in another unit is refused at once.
+    check_time(recording.t, recording.source, rules=estimator.settings.time_rules)
+    check_accel_units(estimator, recording)
     # The model file's encoder corrections, on the whole recording (the plays'
     # start looked up from the first motion, as a batch can).
     recording = estimator.corrections.apply(recording)
@@ -161,8 +140,7 @@ def run_recording(
                                                    progress=progress, identify=identify)
     bar = _progress(len(recording), progress)
     try:
-        out, F_table = causal_pass(estimator, samples, history=smooth, bar=bar,
-                                   on_first=lambda: check_accel_units(estimator, recording))
+        out, F_table = causal_pass(estimator, samples, history=smooth, bar=bar)
     finally:
         if bar is not None:
             bar.close()
@@ -205,8 +183,7 @@ def run_recording_chunks(estimator: PoseEstimator, recording: Recording, chunk: 
     accels = _guard_accels(estimator, recording)
     guards = StrutGuards(estimator.hexapod.geometry, estimator.settings, estimator.dt)
     try:
-        for start, out in causal_chunks(estimator, samples, chunk, bar=bar,
-                                        on_first=lambda: check_accel_units(estimator, recording)):
+        for start, out in causal_chunks(estimator, samples, chunk, bar=bar):
             stop = start + len(out.flags)
             piece = _trajectory(estimator, recording.t[start:stop], out, None if faults is None
                                 else faults.window(start, stop))

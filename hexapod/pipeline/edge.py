@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from estimation.errors import DataError
+from hexapod.edge_rules import classify_steps, step_key
 from hexapod.io.recording import Recording
 from hexapod.io.results import PoseFlag
 from hexapod.pipeline.kernels.context import Sample
@@ -30,7 +31,8 @@ class RecordingSamples:
     ``t`` ``(N,)`` [s], ``encoders`` and ``accels`` ``(N, 6)`` [m, m/s²],
     ``accel_ok`` and ``saturated`` ``(N, 6)``, ``restart`` ``(N,)`` (the first
     sample and every gap), ``flags`` ``(N,)`` the bits decided before the
-    filters, ``step_keys`` ``(N,)`` each step's length in ns (the model cache key).
+    filters, ``step_keys`` ``(N,)`` each step's length as its model is keyed
+    (:func:`hexapod.edge_rules.step_key`; 0 for the first sample).
     """
 
     t: np.ndarray
@@ -77,8 +79,10 @@ def recording_samples(estimator: PoseEstimator, recording: Recording,
     if recording.temperatures is not None:
         _finite("temperatures", recording.temperatures, "degC")
     steps = np.diff(t)
-    if (steps <= 0).any():
-        k = int(np.flatnonzero(steps <= 0)[0])
+    # The time rules of the reader and of the streaming step (hexapod.edge_rules).
+    refused, gap, irregular = classify_steps(steps, dt, settings.time_rules)
+    if refused.any():
+        k = int(np.flatnonzero(refused)[0])
         raise DataError(f"t: {float(t[k + 1])!r} s after {float(t[k])!r} s; expected a time "
                         "after the last sample's (strictly increasing)")
     accels, saturated = estimator.accelerations(recording.accels, recording.temperatures)
@@ -86,9 +90,6 @@ def recording_samples(estimator: PoseEstimator, recording: Recording,
     flags = np.full(n, 0 if settings.identified else int(PoseFlag.NO_MODEL), dtype=np.int64)
     restart = np.zeros(n, dtype=bool)
     restart[0] = True
-    gap = steps > settings.max_gap_factor * dt
-    # (1e-6: the timestamps' own rounding, as written in a file)
-    irregular = gap | (np.abs(steps - dt) > (settings.dt_tolerance + 1e-6) * dt)
     restart[1:] |= gap
     flags[1:] |= np.where(irregular, int(PoseFlag.TIME_IRREGULAR), 0)
     flags |= np.where(t - t[0] < settings.warmup_s, int(PoseFlag.WARMUP), 0)
@@ -97,8 +98,8 @@ def recording_samples(estimator: PoseEstimator, recording: Recording,
         flags |= strut_flags_rows(sensor_faulty, PoseFlag.SENSOR_FAULT)
     if accel_faulty is not None:
         accel_ok &= ~accel_faulty
-    step_keys = np.zeros(n, dtype=np.int64)
-    step_keys[1:] = (steps * 1e9 + 0.5).astype(np.int64)
+    step_keys = np.zeros(n)
+    step_keys[1:] = step_key(steps)
     return RecordingSamples(t, np.asarray(recording.encoders, dtype=float), accels, accel_ok,
                             saturated, restart, flags, step_keys)
 

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from estimation.errors import ConfigError, DataError
+from hexapod.edge_rules import classify_steps
 from hexapod.encoder_corrections import EncoderCorrections
 from hexapod.io.recording import Recording
 from hexapod.io.results import PoseFlag
@@ -171,8 +172,9 @@ class PoseEstimator:
         self._kernel: CompiledStep | bool | None = None if self.compiled_step else False
         self._scans: dict[tuple[bool, str | None], CompiledScan | None] = {}
         self._fast: CompiledStep | None = None
-        # The longest step that does not restart the filters [s].
-        self._gap = self.settings.max_gap_factor * self.dt
+        # The time base's rules, and the longest step that does not restart the filters [s].
+        self._rules = self.settings.time_rules
+        self._gap = self._rules.longest_step(self.dt)
         self.monitor = ModelMonitor(self.settings, self.dt)
         self.guards = StrutGuards(self.hexapod.geometry, self.settings, self.dt)
         if keep is None:
@@ -218,26 +220,29 @@ class PoseEstimator:
         acc_raw = _vector("accels", accels, self.settings.accel_units)
         temps = None if temperatures is None else _vector("temperatures", temperatures, "degC")
         acc, saturated = self.accelerations(acc_raw, temps)
-        state = self.state
-        if state.started and not t - state.t > 0:
-            raise DataError(f"t: {t!r} s after {state.t!r} s; expected a time after the "
-                            "last sample's (strictly increasing)")
         restart, flags = self._time_flags(t)
         return Sample(t, enc, acc, ~saturated, saturated, restart, flags, nut)
 
     def _time_flags(self, t: float) -> tuple[bool, int]:
-        """``(restart, flags)`` of a sample at ``t`` [s] after the last: gap, irregular step,
-        warm-up, no model."""
+        """``(restart, flags)`` of a sample at ``t`` [s] after the last: gap, irregular step
+        (:func:`hexapod.edge_rules.classify_steps`, as the reader and the batch pass judge
+        them), warm-up, no model.
+
+        Raises
+        ------
+        DataError
+            ``t`` not after the last sample's.
+        """
         state, settings = self.state, self.settings
         flags = 0 if settings.identified else int(PoseFlag.NO_MODEL)
         restart = not state.started
         if state.started:
-            step = t - state.t
-            if step > settings.max_gap_factor * self.dt:
-                restart = True
-                flags |= PoseFlag.TIME_IRREGULAR
-            elif abs(step - self.dt) > (settings.dt_tolerance + 1e-6) * self.dt:
-                # (1e-6: the timestamps' own rounding, as written in a file)
+            refused, gap, irregular = classify_steps(t - state.t, self.dt, self._rules)
+            if refused:
+                raise DataError(f"t: {t!r} s after {state.t!r} s; expected a time after the "
+                                "last sample's (strictly increasing)")
+            restart = bool(gap)
+            if irregular:
                 flags |= PoseFlag.TIME_IRREGULAR
         t0 = t if not state.started else state.t0
         if t - t0 < settings.warmup_s:

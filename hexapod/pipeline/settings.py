@@ -30,12 +30,12 @@ from estimation.faults import FaultSpec
 from estimation.filters.models import StrutModelSpec
 from estimation.sensors.accelerometer import AccelerometerSpec
 from estimation.sensors.encoder import EncoderSpec
+from hexapod.edge_rules import ACCEL_UNITS, TimeRules
+from hexapod.edge_rules.time_base import check_rule_values
 
 if TYPE_CHECKING:
     from hexapod.config import Config
 
-#: Accelerometer units a recording may use.
-ACCEL_UNITS: tuple[str, ...] = ("m/s2", "V", "g")
 #: ``model_source`` of settings whose strut models nobody identified.
 CONSERVATIVE = "conservative"
 _N = 6
@@ -181,12 +181,11 @@ class EstimatorSettings:
             raise ConfigError(
                 f"EstimatorSettings.filter_mode: {self.filter_mode!r}; expected 'full' or 'steady'"
             )
-        for name, low, high in (("warmup_s", 0.0, math.inf), ("dt_tolerance", 0.0, 0.5),
-                                ("max_gap_factor", 1.0, math.inf)):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and low <= value < high):
-                raise ConfigError(
-                    f"EstimatorSettings.{name}: {value!r}; expected a number in [{low}, {high})")
+        if not (isinstance(self.warmup_s, (int, float)) and math.isfinite(self.warmup_s)
+                and self.warmup_s >= 0.0):
+            raise ConfigError(f"EstimatorSettings.warmup_s: {self.warmup_s!r}; expected a number "
+                              "in [0.0, inf)")
+        check_rule_values(self.dt_tolerance, self.max_gap_factor, owner="EstimatorSettings")
         object.__setattr__(self, "mode_range_hz", _mode_ranges(self.mode_range_hz))
         if self.monitor is not None and not isinstance(self.monitor, MonitorSpec):
             raise ConfigError(f"EstimatorSettings.monitor: {self.monitor!r}; expected a "
@@ -196,6 +195,11 @@ class EstimatorSettings:
         if not isinstance(self.model_source, str) or not self.model_source:
             raise ConfigError(
                 f"EstimatorSettings.model_source: {self.model_source!r}; expected a non-empty string")
+
+    @property
+    def time_rules(self) -> TimeRules:
+        """The time base's rules (:mod:`hexapod.edge_rules`): ``dt_tolerance``, ``max_gap_factor``."""
+        return TimeRules(self.dt_tolerance, self.max_gap_factor)
 
     @property
     def identified(self) -> bool:

@@ -17,6 +17,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from hexapod.edge_rules import step_key
 from hexapod.model import Hexapod
 from hexapod.pipeline.bank import BankModel, bank_model
 from hexapod.pipeline.settings import EstimatorSettings
@@ -150,10 +151,12 @@ class StepContext:
     def model(self, dt: float) -> BankModel:
         """The six strut models discretised for a step of ``dt`` [s] (cached).
 
-        A per-context cache keyed by the step in ns comes first: hashing six
-        model specs for the shared cache costs more than the rest of a step.
+        A per-context cache keyed by the step's rounded length
+        (:func:`hexapod.edge_rules.step_key`, the length the model is
+        discretised with) comes first: hashing six model specs for the shared
+        cache costs more than the rest of a step.
         """
-        key = int(dt * 1e9 + 0.5)
+        key = step_key(dt)
         model = self._models.get(key)
         if model is None:
             if len(self._models) > 4096:

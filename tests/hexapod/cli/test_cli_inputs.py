@@ -16,6 +16,7 @@ from hexapod.errors import ConfigError
 from hexapod.io import (
     COVARIANCE_COLUMNS,
     RESULT_COLUMNS,
+    PoseFlag,
     read_recording,
     read_results,
     read_table,
@@ -68,7 +69,6 @@ SPOILED = {
     "accel-in-g": ("g", "column 'acc1': rest level 0.93", "--accel-units g"),
     "accel-in-volts": ("volts", "column 'acc1': rest level 3.4", "--accel-units V"),
     "accel-flipped": ("flipped3", "column 'acc3': rest level -9.", "a flipped sensor axis"),
-    "gap-of-20-rows": ("gap", "row 301, column 't': gap of 21 ms", "expected at most 10x"),
     "duplicated-row": ("duplicate", "row 101, column 't'", "duplicated row"),
     "nan-encoder": ("nan", "row 42, column 'enc2': nan sample", "expected a finite number"),
     "missing-column": ("no-acc4", "column(s) ['acc4'] missing", "a recording needs t"),
@@ -88,6 +88,21 @@ def test_spoiled_recordings_are_named_not_estimated(tmp_path: Path, columns: dic
     assert first in line and second in line
     assert len(outcome.err.splitlines()) == 1 and "Traceback" not in outcome.err
     assert snapshot(tmp_path) == before
+
+
+def test_a_gap_of_twenty_rows_is_estimated_and_the_filters_restart_there(
+        tmp_path: Path, columns: dict[str, np.ndarray], cli) -> None:  # type: ignore[no-untyped-def]
+    # 21 periods, over max_gap_factor (10): once refused by the reader, which the estimator
+    # restarts across; now read, noted, and the row after it flagged RESTART.
+    path = write_table_atomic(tmp_path / "gap.csv", _spoil(columns, "gap"))
+    out = tmp_path / "p.csv"
+    outcome = cli(["estimate", path, "--out", out])
+    assert outcome.status == 0, outcome.err
+    assert "the filters restart after 1 gap(s) of over max_gap_factor periods in column 't', " \
+           "the first before row 301 (flagged RESTART)" in outcome.err
+    flags = read_results(out).flags.astype(int)
+    assert flags[300] & PoseFlag.RESTART and flags[300] & PoseFlag.TIME_IRREGULAR
+    assert not np.any(flags[250:300] & PoseFlag.RESTART)
 
 
 def test_units_converted_at_the_edge_give_the_same_poses(

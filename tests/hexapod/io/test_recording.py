@@ -112,16 +112,19 @@ def test_dropped_row_is_accepted_and_reported(tmp_path: Path) -> None:
     assert "1 gap(s) in column 't' accepted, the longest 2 ms (2 median steps) before row 26" in rec.notes[0]
 
 
-def test_gap_over_the_limit_names_the_row(tmp_path: Path) -> None:
+def test_gap_over_the_limit_is_read_and_named_by_its_row(tmp_path: Path) -> None:
     def drop(columns: dict[str, np.ndarray]) -> None:
         for name, value in columns.items():
             columns[name] = np.delete(value, range(20, 32))
 
-    path = _write_modified(tmp_path, drop)
-    with pytest.raises(DataError, match=r"row 21, column 't': gap of 13 ms is 13x the median step 1 ms; "
-                       r"expected at most 10x"):
-        read_recording(path)
-    assert len(read_recording(path, max_gap_factor=None)) == 38
+    # 13 periods, over max_gap_factor (10): read (the estimator restarts its filters there).
+    rec = read_recording(_write_modified(tmp_path, drop))
+    assert len(rec) == 38
+    assert rec.notes == (
+        "bad.csv: 1 gap(s) in column 't' accepted, the longest 13 ms (13 median steps) before row 21",
+        "bad.csv: the filters restart after 1 gap(s) of over max_gap_factor periods in column 't', "
+        "the first before row 21 (flagged RESTART)",
+    )
 
 
 def test_bad_reference_quaternion(tmp_path: Path) -> None:

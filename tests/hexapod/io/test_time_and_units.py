@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hexapod.errors import DataError
+from hexapod.edge_rules import TimeRules, check_accel_levels, check_lengths, check_time_unit
+from hexapod.errors import ConfigError, DataError
 from hexapod.io import check_time, check_units
-from hexapod.io.units import check_accel_levels, check_lengths, check_time_unit
 
 STROKE = (0.9, 1.3)
 GRAVITY = np.full(6, 9.2)  # ~vertical struts: the rest reading along each strut [m/s²]
@@ -22,38 +22,56 @@ def test_timestamp_jitter_of_a_real_daq_is_accepted() -> None:
     t = _jittered()  # ±30 µs on consecutive steps of 1 ms: up to 3 % per step
     base = check_time(t)
     assert base.median_step == pytest.approx(1e-3, rel=1e-3)
-    assert 0.01 < base.max_jitter <= 0.05 and base.gaps == ()
+    assert 0.01 < base.max_jitter <= 0.05 and base.gaps == () and base.short == ()
+    assert base.notes("r.csv") == ()
+
+
+def test_a_jittered_clock_of_six_percent_is_regular() -> None:
+    # Timestamps ±3 % of the step, so steps ±6 %: within dt_tolerance (±10 %), not irregular.
+    t = _jittered(jitter_s=60e-6)
+    base = check_time(t)
+    assert 0.05 < base.max_jitter <= 0.06 and base.irregular_rows == ()
 
 
 def test_jitter_tolerance_is_configurable() -> None:
-    with pytest.raises(DataError, match=r"expected within ±1% of it"):
-        check_time(_jittered(), jitter=0.01)
+    # The same jitter under a tolerance of 1 %: read, its steps flagged irregular.
+    base = check_time(_jittered(), rules=TimeRules(dt_tolerance=0.01, max_gap_factor=10.0))
+    assert len(base.irregular_rows) > 100 and base.restarts == ()
+    assert any("short step(s)" in line for line in base.notes("r.csv"))
 
 
-def test_a_short_step_is_an_error_naming_the_row() -> None:
+def test_a_short_step_is_accepted_and_named_by_its_row() -> None:
     t = np.arange(100) * 1e-3
     t[40] -= 0.5e-3
-    with pytest.raises(DataError, match=r"row 41, column 't': step 0\.5 ms is 0\.5x the median 1 ms"):
-        check_time(t)
+    base = check_time(t)
+    assert base.short == ((41, pytest.approx(0.5e-3)),) and base.irregular_rows == (41, 42)
+    assert base.notes("r.csv")[1] == ("r.csv: 1 short step(s) in column 't' accepted, the shortest "
+                                      "0.5 ms (0.5 median steps) before row 41 (flagged "
+                                      "TIME_IRREGULAR)")
 
 
-def test_gaps_are_accepted_and_reported_up_to_the_limit() -> None:
+def test_gaps_are_accepted_and_reported_and_restart_beyond_the_limit() -> None:
     t = np.delete(np.arange(200) * 1e-3, [50, 51, 52, 120])
     base = check_time(t)
-    assert [row for row, _ in base.gaps] == [51, 118]
+    assert [row for row, _ in base.gaps] == [51, 118] and base.restarts == ()
     assert base.notes("r.csv") == ("r.csv: 2 gap(s) in column 't' accepted, the longest 4 ms "
                                    "(4 median steps) before row 51",)
-    with pytest.raises(DataError, match=r"row 51, column 't': gap of 4 ms is 4x .*at most 3x"):
-        check_time(t, max_gap_factor=3)
+    # Over max_gap_factor periods: still read, the filters restart there.
+    base = check_time(t, rules=TimeRules(dt_tolerance=0.1, max_gap_factor=3.0))
+    assert base.restarts == (51,)
+    assert base.notes("r.csv")[1] == ("r.csv: the filters restart after 1 gap(s) of over "
+                                      "max_gap_factor periods in column 't', the first before "
+                                      "row 51 (flagged RESTART)")
 
 
-@pytest.mark.parametrize("jitter, gap, match", [
-    (-0.1, 10.0, r"jitter: -0\.1; expected 0 <= jitter < 1"),
-    (0.05, 1.0, r"max_gap_factor: 1\.0; expected >= 1 \+ jitter = 1\.05"),
+@pytest.mark.parametrize("tolerance, gap, match", [
+    (-0.1, 10.0, r"TimeRules\.dt_tolerance: -0\.1; expected a number in \[0\.0, 0\.5\)"),
+    (0.05, 1.0, r"TimeRules\.max_gap_factor: 1\.0; expected >= 1 \+ dt_tolerance = 1\.05"),
+    (0.1, float("inf"), r"TimeRules\.max_gap_factor: inf; expected a number in \[1\.0, inf\)"),
 ])
-def test_bad_time_check_parameters(jitter: float, gap: float, match: str) -> None:
-    with pytest.raises(DataError, match=match):
-        check_time(np.arange(5) * 1e-3, jitter=jitter, max_gap_factor=gap)
+def test_bad_time_rules(tolerance: float, gap: float, match: str) -> None:
+    with pytest.raises(ConfigError, match=match):
+        TimeRules(dt_tolerance=tolerance, max_gap_factor=gap)
 
 
 @pytest.mark.parametrize("t, match", [

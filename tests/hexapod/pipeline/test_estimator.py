@@ -176,7 +176,7 @@ def test_volts_read_as_m_s2_are_refused(hexapod: Hexapod, solver: ForwardSolver,
     rec = short_run.recording.slice(0, 400)
     spec = EstimatorSettings().accelerometers[0]
     volts = _with(rec, accels=acceleration_to_volts(rec.accels, spec))
-    with pytest.raises(DataError, match=r"column 'acc1': rest mean 3.4\d* looks like V"):
+    with pytest.raises(DataError, match=r"column 'acc1': rest level 3.4\d* m/s2; .*it looks like V"):
         PoseEstimator(hexapod, told, solver=solver).run(volts)
     as_volts = PoseEstimator(hexapod, told.with_changes(accel_units="V"), solver=solver).run(volts)
     as_si = PoseEstimator(hexapod, told, solver=solver).run(rec)

@@ -1,0 +1,73 @@
+"""The edge rules: what a recording's time base and units must be, decided once.
+
+Every reader of a recording judges it by these functions and numbers: the
+CSV/npz reader (:mod:`hexapod.io.recording`), the command line's unit checks,
+the batch pass (:mod:`hexapod.pipeline.edge`) and the streaming
+:meth:`hexapod.pipeline.PoseEstimator.step`.
+
+- :mod:`~hexapod.edge_rules.time_base`: regular steps, irregular steps, gaps
+  that restart the filters, refused times, the step length a model is
+  discretised with, and the time unit's plausible rates.
+- :mod:`~hexapod.edge_rules.units`: length units, the accelerometer's unit by
+  its rest level, and the strut lengths' unit by the stroke.
+
+The table of all their numbers is in ``docs/pipeline.md`` ("Edge rules").
+"""
+
+from __future__ import annotations
+
+from hexapod.edge_rules.time_base import (
+    DT_RESOLUTION,
+    MAX_RATE_HZ,
+    MIN_RATE_HZ,
+    TIME_UNITS,
+    TIMESTAMP_ROUNDING,
+    TimeBase,
+    TimeRules,
+    check_time,
+    check_time_unit,
+    classify_steps,
+    step_key,
+)
+from hexapod.edge_rules.units import (
+    ACCEL_FLOOR,
+    ACCEL_TOLERANCE,
+    ACCEL_UNITS,
+    LENGTH_UNITS,
+    RECORDING_LENGTH_UNITS,
+    check_accel_levels,
+    check_accel_units,
+    check_lengths,
+    check_units,
+    gravity_along_struts,
+    length_factor,
+    rest_rows,
+    volts_converter,
+)
+
+__all__ = [
+    "ACCEL_FLOOR",
+    "ACCEL_TOLERANCE",
+    "ACCEL_UNITS",
+    "DT_RESOLUTION",
+    "LENGTH_UNITS",
+    "MAX_RATE_HZ",
+    "MIN_RATE_HZ",
+    "RECORDING_LENGTH_UNITS",
+    "TIMESTAMP_ROUNDING",
+    "TIME_UNITS",
+    "TimeBase",
+    "TimeRules",
+    "check_accel_levels",
+    "check_accel_units",
+    "check_lengths",
+    "check_time",
+    "check_time_unit",
+    "check_units",
+    "classify_steps",
+    "gravity_along_struts",
+    "length_factor",
+    "rest_rows",
+    "step_key",
+    "volts_converter",
+]

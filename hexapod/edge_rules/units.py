@@ -1,0 +1,284 @@
+"""Units at the edge: the factors of length and time, and the unit checks of a recording.
+
+A recording in the wrong unit does not fail loudly by itself: encoders in mm
+put every strut far outside its stroke (every pose NaN), accelerations in g
+make the accelerometer a tenth of what it is. The checks here raise a one-line
+:class:`~hexapod.errors.DataError` naming the column, the likely unit and the
+option that converts it. The rules (the time unit's is
+:func:`hexapod.edge_rules.time_base.check_time_unit`):
+
+- **Lengths** (``enc1..enc6``, metres of strut length): the median of each
+  column must lie within the machine's stroke widened by one stroke length on
+  each side (strut faults and a few out-of-stroke samples are the
+  estimator's to flag, not the file's). If not, and the value in another of
+  :data:`RECORDING_LENGTH_UNITS` would lie in it, it names that unit.
+- **Accelerometer** (``acc1..acc6`` in the declared unit): at rest an
+  axial accelerometer reads gravity along its strut (``gravity_along_struts``,
+  m/s², from the machine's geometry). The median of each column over the rest
+  rows (the first ``warmup_s``, :func:`rest_rows`) is compared with it within
+  :data:`ACCEL_TOLERANCE` (or :data:`ACCEL_FLOOR`): a level matching in
+  another unit (g, or V through the sensor's sensitivity) or with the opposite
+  sign (a flipped axis) is an error; a level that matches nothing is left to
+  the estimator's fault detection. One function, called by the command line
+  and by :meth:`hexapod.pipeline.PoseEstimator.run` alike.
+
+The conversions themselves (g, V and m/s²; standard gravity) are
+:mod:`estimation.sensors.units`'.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from estimation.errors import ConfigError, DataError
+from estimation.sensors.accelerometer import AccelerometerSpec, volts_to_acceleration
+from estimation.sensors.units import STANDARD_GRAVITY
+from hexapod.edge_rules.time_base import check_time_unit
+
+if TYPE_CHECKING:
+    from hexapod.geometry import HexapodGeometry
+
+#: Metres per length unit (``[actuators] units``, geometry and pose tables).
+LENGTH_UNITS: dict[str, float] = {"m": 1.0, "mm": 1e-3, "um": 1e-6, "inch": 0.0254}
+#: The units a recording's encoder columns may be in (``--length-units``): a strut
+#: DAQ writes metric lengths, so an inch is never guessed for a column.
+RECORDING_LENGTH_UNITS: tuple[str, ...] = ("m", "mm", "um")
+#: Accelerometer units a recording may be written in (``accel_units``).
+ACCEL_UNITS: tuple[str, ...] = ("m/s2", "g", "V")
+#: Rest level agreement: within this fraction of |g along the strut|, or ACCEL_FLOOR.
+ACCEL_TOLERANCE = 0.25
+#: Absolute floor of the agreement band [m/s²] (struts near horizontal read ~0).
+ACCEL_FLOOR = 1.0
+
+
+def length_factor(units: str) -> float:
+    """Metres per ``units`` (one of :data:`LENGTH_UNITS`); ``ConfigError`` otherwise."""
+    try:
+        return LENGTH_UNITS[units]
+    except (KeyError, TypeError):
+        raise ConfigError(f"units: {units!r}; expected one of {sorted(LENGTH_UNITS)}") from None
+
+
+def _names(prefix: str, k: int, columns: Sequence[str] | None) -> tuple[str, ...]:
+    return tuple(columns) if columns is not None else tuple(f"{prefix}{j + 1}" for j in range(k))
+
+
+def check_lengths(
+    lengths: np.ndarray,
+    stroke: tuple[float, float],
+    *,
+    columns: Sequence[str] | None = None,
+    source: str = "<memory>",
+) -> None:
+    """Raise if a column of strut lengths ``(N, k)`` cannot be metres for ``stroke`` [m].
+
+    Raises
+    ------
+    DataError
+        Naming the first bad column (``enc1..`` unless ``columns``), its
+        median, the stroke, the likely unit and ``--length-units``.
+    """
+    lo, hi = (float(v) for v in stroke)
+    if not 0 < lo < hi:
+        raise DataError(f"stroke: {stroke!r}; expected (length_min, length_max) with 0 < min < max [m]")
+    span = hi - lo
+    band = (lo - span, hi + span)
+    lengths = np.asarray(lengths, dtype=float).reshape(len(lengths), -1)
+    for j, name in enumerate(_names("enc", lengths.shape[1], columns)):
+        finite = lengths[:, j][np.isfinite(lengths[:, j])]
+        if finite.size == 0:
+            continue
+        median = float(np.median(finite))
+        if band[0] <= median <= band[1]:
+            continue
+        for unit in RECORDING_LENGTH_UNITS:
+            scale = LENGTH_UNITS[unit]
+            if unit != "m" and band[0] <= median * scale <= band[1]:
+                raise DataError(
+                    f"{source}: column {name!r}: median {median:.6g} m is outside the stroke "
+                    f"[{lo:.4g}, {hi:.4g}] m; it looks like {unit} ({median * scale:.4g} m): "
+                    f"use --length-units {unit}"
+                )
+        raise DataError(
+            f"{source}: column {name!r}: median {median:.6g} m; expected a strut length in metres "
+            f"near the stroke [{lo:.4g}, {hi:.4g}] m"
+        )
+
+
+def rest_rows(t: np.ndarray, warmup_s: float) -> int:
+    """How many first rows of times ``t`` [s] are the rest the accelerometer check reads:
+    those within ``warmup_s`` of the start (at least one)."""
+    t = np.asarray(t, dtype=float)
+    return max(int(np.searchsorted(t, t[0] + warmup_s, side="left")), 1)
+
+
+def volts_converter(accelerometers: Sequence[AccelerometerSpec]
+                    ) -> Callable[[np.ndarray], np.ndarray]:
+    """Converter of ``(k,)`` volts, one per column, to m/s² with each column's spec."""
+    specs = tuple(accelerometers)
+
+    def convert(levels: np.ndarray) -> np.ndarray:
+        return np.array([float(volts_to_acceleration(v, s))
+                         for v, s in zip(levels, specs, strict=True)])
+    return convert
+
+
+def check_accel_levels(
+    accels: np.ndarray,
+    gravity_along_struts: np.ndarray,
+    *,
+    accel_units: str = "m/s2",
+    volts_to_m_s2: Callable[[np.ndarray], np.ndarray] | None = None,
+    columns: Sequence[str] | None = None,
+    source: str = "<memory>",
+) -> None:
+    """Raise if an accelerometer column's rest level is in another unit or flipped.
+
+    Parameters
+    ----------
+    accels
+        ``(N, k)`` raw accelerometer columns in ``accel_units``, the rest
+        rows (:func:`rest_rows`).
+    gravity_along_struts
+        ``(k,)`` what each sensor reads at rest [m/s²]: the specific force
+        ``-u_i · g`` along strut ``i``'s axis.
+    accel_units
+        The declared unit, one of :data:`ACCEL_UNITS`.
+    volts_to_m_s2
+        Converter of a ``(k,)`` array of volts (one per column) to m/s², for
+        the ``V`` hypothesis (:func:`volts_converter`); ``None`` skips that hypothesis.
+
+    Raises
+    ------
+    DataError
+        Naming the first bad column, its rest level, the expected one, the
+        likely unit (or the flipped axis) and ``--accel-units``.
+    """
+    accels = np.asarray(accels, dtype=float).reshape(len(accels), -1)
+    expected = np.asarray(gravity_along_struts, dtype=float).reshape(-1)
+    if expected.shape[0] != accels.shape[1]:
+        raise DataError(f"gravity_along_struts: shape {expected.shape}; expected "
+                        f"({accels.shape[1]},), one per accelerometer column")
+    levels = np.array([np.median(c[np.isfinite(c)]) if np.isfinite(c).any() else np.nan
+                       for c in accels.T])
+    as_m_s2: dict[str, np.ndarray] = {"m/s2": levels, "g": levels * STANDARD_GRAVITY}
+    if volts_to_m_s2 is not None:
+        as_m_s2["V"] = np.asarray(volts_to_m_s2(levels), dtype=float)
+    if accel_units not in as_m_s2:
+        raise DataError(f"accel_units: {accel_units!r}; expected one of {tuple(as_m_s2)}")
+    tolerance = np.maximum(ACCEL_TOLERANCE * np.abs(expected), ACCEL_FLOOR)
+    for j, name in enumerate(_names("acc", accels.shape[1], columns)):
+        if not np.isfinite(levels[j]) or abs(expected[j]) < 2 * tolerance[j]:
+            continue  # a near-horizontal strut cannot tell units or sign apart
+
+        def matches(value: float, j: int = j) -> bool:
+            return bool(abs(value - expected[j]) <= tolerance[j])
+
+        declared = float(as_m_s2[accel_units][j])
+        if matches(declared):
+            continue
+        where = (f"{source}: column {name!r}: rest level {levels[j]:.4g} {accel_units}; gravity "
+                 f"along the strut gives {expected[j]:.4g} m/s2")
+        if matches(-declared):
+            raise DataError(f"{where}: opposite sign, a flipped sensor axis; mount it the other "
+                            f"way or negate the column (expected the sign of gravity along the strut)")
+        for unit, values in as_m_s2.items():
+            if unit != accel_units and matches(float(values[j])):
+                raise DataError(f"{where}: it looks like {unit}: use --accel-units {unit} "
+                                f"(accel_units = {unit!r} in the model file's [estimator])")
+
+
+def gravity_along_struts(geometry: HexapodGeometry) -> np.ndarray:
+    """``(6,)`` rest reading of each axial accelerometer at the home pose [m/s²]: ``-u_i·g``."""
+    from kinematics import GRAVITY_BASE, strut_directions
+
+    u = strut_directions(geometry.base_anchors, geometry.platform_anchors, geometry.home_pose)
+    return -np.einsum("ij,j->i", u, np.asarray(GRAVITY_BASE, dtype=float))
+
+
+def check_accel_units(
+    t: np.ndarray,
+    accels: np.ndarray,
+    geometry: HexapodGeometry,
+    *,
+    accel_units: str,
+    accelerometers: Sequence[AccelerometerSpec],
+    warmup_s: float,
+    source: str = "<memory>",
+) -> None:
+    """The accelerometer unit check of a six-strut recording for a machine and its sensors.
+
+    :func:`check_accel_levels` on the rest rows (the first ``warmup_s`` [s] of
+    ``t`` ``(N,)``) of ``accels`` ``(N, 6)`` in ``accel_units``, against gravity
+    along each strut at the home pose of ``geometry``, the ``V`` hypothesis
+    through each strut's ``accelerometers`` spec. The command line and
+    :meth:`hexapod.pipeline.PoseEstimator.run` both call this.
+    """
+    rest = rest_rows(t, warmup_s)
+    check_accel_levels(np.asarray(accels)[:rest], gravity_along_struts(geometry),
+                       accel_units=accel_units, volts_to_m_s2=volts_converter(accelerometers),
+                       source=source)
+
+
+def check_units(
+    t: np.ndarray,
+    encoders: np.ndarray,
+    accels: np.ndarray,
+    *,
+    stroke: tuple[float, float],
+    gravity_along_struts: np.ndarray | None = None,
+    accel_units: str = "m/s2",
+    volts_to_m_s2: Callable[[np.ndarray], np.ndarray] | None = None,
+    warmup_s: float | None = None,
+    source: str = "<memory>",
+) -> None:
+    """Run the three unit checks on a six-strut recording's columns (see the module rules).
+
+    Parameters
+    ----------
+    t, encoders, accels
+        ``(N,)`` [s], ``(N, 6)`` [m] and ``(N, 6)`` [``accel_units``].
+    stroke
+        ``(length_min, length_max)`` of the machine's struts [m].
+    gravity_along_struts
+        ``(6,)`` rest reading of each accelerometer [m/s²]; ``None`` skips
+        the accelerometer check.
+    accel_units, volts_to_m_s2
+        As in :func:`check_accel_levels`.
+    warmup_s
+        The rest at the start [s] whose rows the accelerometer check reads
+        (:func:`rest_rows`); ``None``: every row.
+    source
+        File name for the messages.
+
+    Raises
+    ------
+    DataError
+        One line naming the column, the likely unit and the option that fixes it.
+    """
+    check_time_unit(t, source=source)
+    check_lengths(encoders, stroke, source=source)
+    if gravity_along_struts is not None:
+        rest = len(accels) if warmup_s is None else rest_rows(t, warmup_s)
+        check_accel_levels(np.asarray(accels)[:rest], gravity_along_struts,
+                           accel_units=accel_units, volts_to_m_s2=volts_to_m_s2, source=source)
+
+
+__all__ = [
+    "ACCEL_FLOOR",
+    "ACCEL_TOLERANCE",
+    "ACCEL_UNITS",
+    "LENGTH_UNITS",
+    "RECORDING_LENGTH_UNITS",
+    "check_accel_levels",
+    "check_accel_units",
+    "check_lengths",
+    "check_units",
+    "gravity_along_struts",
+    "length_factor",
+    "rest_rows",
+    "volts_converter",
+]
