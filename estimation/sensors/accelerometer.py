@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import signal
 
 from estimation.errors import ConfigError, DataError
-from estimation.sensors.units import STANDARD_GRAVITY, g_to_volts, volts_to_g
+from estimation.sensors.units import STANDARD_GRAVITY, g_to_volts, rest_level_unit, volts_to_g
 from estimation.sensors.validation import (
     as_finite,
     as_time,
@@ -36,6 +36,7 @@ __all__ = [
     "acceleration_to_volts",
     "check_accelerometer_units",
     "detect_saturation",
+    "inside_swing",
     "simulate_accelerometer",
     "volts_to_acceleration",
 ]
@@ -330,6 +331,14 @@ def detect_saturation(
     return (volts <= lo + slack) | (volts >= hi - slack)
 
 
+def inside_swing(values: ArrayLike, spec: AccelerometerSpec) -> bool:
+    """Whether every finite value lies within the sensor's output swing ``zero_g_v ± range_g·sensitivity``
+    [V]: only then can a series be the sensor's voltage."""
+    v = np.asarray(values, dtype=float)
+    swing = spec.range_g * spec.sensitivity_v_per_g
+    return bool(np.all(np.abs(v[np.isfinite(v)] - spec.zero_g_v) <= swing))
+
+
 def check_accelerometer_units(
     accel_m_s2: ArrayLike,
     spec: AccelerometerSpec,
@@ -337,15 +346,17 @@ def check_accelerometer_units(
     stationary: ArrayLike | None = None,
     expected_rest_m_s2: float = 0.0,
 ) -> None:
-    """Raise DataError if an "m/s²" series looks like the sensor's voltage.
+    """Raise DataError if an "m/s²" series looks like the sensor's voltage, g, or a flipped axis.
 
-    A voltage read as m/s² sits at ``zero_g_v`` (2.5 for the paper's sensor)
-    at rest, and the whole record stays inside ``zero_g_v ± range_g·sensitivity``.
-    The check fires when the stationary mean is within 0.1 g-worth of volts
-    of ``zero_g_v`` while being far from ``expected_rest_m_s2`` (the gravity
-    component a correct m/s² reading would show at rest: 0 for a horizontal
-    strut, ``g·sin(elevation)`` for an inclined one — pass it, or a strut
-    inclined near 15° would look like volts).
+    The rest level (the median of the ``stationary`` samples) is judged by
+    :func:`estimation.sensors.units.rest_level_unit` against
+    ``expected_rest_m_s2`` (the gravity component a correct m/s² reading shows
+    at rest: 0 for a horizontal strut, ``g·sin(elevation)`` for an inclined one
+    — pass it, or a strut inclined near 15° would look like volts). A voltage
+    read as m/s² sits at ``zero_g_v`` (2.5 for the paper's sensor) at rest, and
+    the whole record stays inside ``zero_g_v ± range_g·sensitivity``; a record
+    that leaves that swing is not volts. A bipolar sensor (zero-g output near
+    the expected rest reading) cannot be told from m/s² at rest and passes.
 
     Parameters
     ----------
@@ -365,18 +376,23 @@ def check_accelerometer_units(
         if not mask.any():
             raise DataError("stationary: no rest sample selected; expected at least one")
         rest = values[mask]
-    if abs(spec.zero_g_v - expected_rest_m_s2) < 0.5:
-        return  # a bipolar sensor: volts and m/s² overlap at rest, nothing to tell apart
-    tol = 0.1 * spec.sensitivity_v_per_g
-    swing = spec.range_g * spec.sensitivity_v_per_g
-    mean = float(np.mean(rest))
-    near_zero_g = abs(mean - spec.zero_g_v) <= tol
-    far_from_expected = abs(mean - expected_rest_m_s2) > 0.5 * abs(spec.zero_g_v - expected_rest_m_s2)
-    inside_swing = bool(np.all(np.abs(values - spec.zero_g_v) <= swing))
-    if near_zero_g and far_from_expected and inside_swing:
+    level = float(np.median(rest))
+    to_m_s2 = {"m/s^2": float, "V": lambda v: float(volts_to_acceleration(v, spec)),
+               "g": lambda a: a * STANDARD_GRAVITY}
+    verdict = rest_level_unit(level, expected_rest_m_s2, "m/s^2", to_m_s2,
+                              ruled_out=() if inside_swing(values, spec) else ("V",))
+    where = f"accel: rest level {level:.4g} 'm/s^2'"
+    if verdict == "V":
+        swing = spec.range_g * spec.sensitivity_v_per_g
         raise DataError(
-            f"accel: rest mean {mean:.4g} 'm/s^2' is the sensor's zero-g output "
-            f"{spec.zero_g_v} V and every sample lies within {spec.zero_g_v} ± {swing} V; "
-            f"expected about {expected_rest_m_s2} m/s^2 at rest: volts read as m/s^2? "
-            "Set the accelerometer units to 'V' or convert with volts_to_acceleration"
+            f"{where} is the sensor's zero-g output {spec.zero_g_v} V and every sample lies "
+            f"within {spec.zero_g_v} ± {swing} V; expected about {expected_rest_m_s2} m/s^2 at "
+            "rest: volts read as m/s^2? Set the accelerometer units to 'V' or convert with "
+            "volts_to_acceleration"
         )
+    if verdict == "g":
+        raise DataError(f"{where}; expected about {expected_rest_m_s2} m/s^2 at rest: g read as "
+                        "m/s^2? Multiply by STANDARD_GRAVITY (g_to_m_s2)")
+    if verdict == "flipped":
+        raise DataError(f"{where}; expected about {expected_rest_m_s2} m/s^2 at rest: the "
+                        "opposite sign, a flipped sensor axis; negate the series")

@@ -15,12 +15,15 @@ option that converts it. The rules (the time unit's is
 - **Accelerometer** (``acc1..acc6`` in the declared unit): at rest an
   axial accelerometer reads gravity along its strut (``gravity_along_struts``,
   m/s², from the machine's geometry). The median of each column over the rest
-  rows (the first ``warmup_s``, :func:`rest_rows`) is compared with it within
-  :data:`ACCEL_TOLERANCE` (or :data:`ACCEL_FLOOR`): a level matching in
-  another unit (g, or V through the sensor's sensitivity) or with the opposite
-  sign (a flipped axis) is an error; a level that matches nothing is left to
-  the estimator's fault detection. One function, called by the command line
-  and by :meth:`hexapod.pipeline.PoseEstimator.run` alike.
+  rows (the first ``warmup_s``, :func:`rest_rows`) is judged by
+  :func:`estimation.sensors.units.rest_level_unit` (the rule one strut's chain
+  uses too): within :data:`ACCEL_TOLERANCE` of it (or :data:`ACCEL_FLOOR`) in
+  the declared unit it passes; matching in another unit (g, or V through the
+  sensor's sensitivity, if every sample lies within the sensor's output swing)
+  or with the opposite sign (a flipped axis) it is an error, where the two
+  can be told apart; a level that matches nothing is left to the estimator's
+  fault detection. One function, called by the command line and by
+  :meth:`hexapod.pipeline.PoseEstimator.run` alike.
 
 The conversions themselves (g, V and m/s²; standard gravity) are
 :mod:`estimation.sensors.units`'.
@@ -34,8 +37,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from estimation.errors import ConfigError, DataError
-from estimation.sensors.accelerometer import AccelerometerSpec, volts_to_acceleration
-from estimation.sensors.units import STANDARD_GRAVITY
+from estimation.sensors.accelerometer import AccelerometerSpec, inside_swing, volts_to_acceleration
+from estimation.sensors.units import (
+    REST_FLOOR_M_S2,
+    REST_TOLERANCE,
+    STANDARD_GRAVITY,
+    rest_level_unit,
+)
 from hexapod.edge_rules.time_base import check_time_unit
 
 if TYPE_CHECKING:
@@ -48,10 +56,10 @@ LENGTH_UNITS: dict[str, float] = {"m": 1.0, "mm": 1e-3, "um": 1e-6, "inch": 0.02
 RECORDING_LENGTH_UNITS: tuple[str, ...] = ("m", "mm", "um")
 #: Accelerometer units a recording may be written in (``accel_units``).
 ACCEL_UNITS: tuple[str, ...] = ("m/s2", "g", "V")
-#: Rest level agreement: within this fraction of |g along the strut|, or ACCEL_FLOOR.
-ACCEL_TOLERANCE = 0.25
-#: Absolute floor of the agreement band [m/s²] (struts near horizontal read ~0).
-ACCEL_FLOOR = 1.0
+#: The rest-level band of the accelerometer check: a fraction of |g along the strut|,
+#: at least ACCEL_FLOOR [m/s²] (the numbers of :func:`rest_level_unit`, named here).
+ACCEL_TOLERANCE = REST_TOLERANCE
+ACCEL_FLOOR = REST_FLOOR_M_S2
 
 
 def length_factor(units: str) -> float:
@@ -132,10 +140,13 @@ def check_accel_levels(
     *,
     accel_units: str = "m/s2",
     volts_to_m_s2: Callable[[np.ndarray], np.ndarray] | None = None,
+    not_volts: Sequence[bool] | None = None,
     columns: Sequence[str] | None = None,
     source: str = "<memory>",
 ) -> None:
     """Raise if an accelerometer column's rest level is in another unit or flipped.
+
+    Each column's median is judged by :func:`estimation.sensors.units.rest_level_unit`.
 
     Parameters
     ----------
@@ -150,6 +161,9 @@ def check_accel_levels(
     volts_to_m_s2
         Converter of a ``(k,)`` array of volts (one per column) to m/s², for
         the ``V`` hypothesis (:func:`volts_converter`); ``None`` skips that hypothesis.
+    not_volts
+        ``(k,)`` True where a column cannot be volts (it leaves the sensor's
+        output swing somewhere); default: no column ruled out.
 
     Raises
     ------
@@ -158,37 +172,35 @@ def check_accel_levels(
         likely unit (or the flipped axis) and ``--accel-units``.
     """
     accels = np.asarray(accels, dtype=float).reshape(len(accels), -1)
+    k = accels.shape[1]
     expected = np.asarray(gravity_along_struts, dtype=float).reshape(-1)
-    if expected.shape[0] != accels.shape[1]:
+    if expected.shape[0] != k:
         raise DataError(f"gravity_along_struts: shape {expected.shape}; expected "
-                        f"({accels.shape[1]},), one per accelerometer column")
+                        f"({k},), one per accelerometer column")
     levels = np.array([np.median(c[np.isfinite(c)]) if np.isfinite(c).any() else np.nan
                        for c in accels.T])
-    as_m_s2: dict[str, np.ndarray] = {"m/s2": levels, "g": levels * STANDARD_GRAVITY}
-    if volts_to_m_s2 is not None:
-        as_m_s2["V"] = np.asarray(volts_to_m_s2(levels), dtype=float)
-    if accel_units not in as_m_s2:
-        raise DataError(f"accel_units: {accel_units!r}; expected one of {tuple(as_m_s2)}")
-    tolerance = np.maximum(ACCEL_TOLERANCE * np.abs(expected), ACCEL_FLOOR)
-    for j, name in enumerate(_names("acc", accels.shape[1], columns)):
-        if not np.isfinite(levels[j]) or abs(expected[j]) < 2 * tolerance[j]:
-            continue  # a near-horizontal strut cannot tell units or sign apart
-
-        def matches(value: float, j: int = j) -> bool:
-            return bool(abs(value - expected[j]) <= tolerance[j])
-
-        declared = float(as_m_s2[accel_units][j])
-        if matches(declared):
+    known = ("m/s2", "g") if volts_to_m_s2 is None else ("m/s2", "g", "V")
+    if accel_units not in known:
+        raise DataError(f"accel_units: {accel_units!r}; expected one of {known}")
+    for j, name in enumerate(_names("acc", k, columns)):
+        if not np.isfinite(levels[j]):
+            continue
+        to_m_s2: dict[str, Callable[[float], float]] = {
+            "m/s2": float, "g": lambda x: x * STANDARD_GRAVITY}
+        if volts_to_m_s2 is not None:
+            to_m_s2["V"] = lambda x, j=j: float(np.asarray(volts_to_m_s2(np.full(k, x)))[j])
+        ruled_out = ("V",) if not_volts is not None and not_volts[j] else ()
+        verdict = rest_level_unit(float(levels[j]), float(expected[j]), accel_units, to_m_s2,
+                                  ruled_out=ruled_out)
+        if verdict is None:
             continue
         where = (f"{source}: column {name!r}: rest level {levels[j]:.4g} {accel_units}; gravity "
                  f"along the strut gives {expected[j]:.4g} m/s2")
-        if matches(-declared):
+        if verdict == "flipped":
             raise DataError(f"{where}: opposite sign, a flipped sensor axis; mount it the other "
                             f"way or negate the column (expected the sign of gravity along the strut)")
-        for unit, values in as_m_s2.items():
-            if unit != accel_units and matches(float(values[j])):
-                raise DataError(f"{where}: it looks like {unit}: use --accel-units {unit} "
-                                f"(accel_units = {unit!r} in the model file's [estimator])")
+        raise DataError(f"{where}: it looks like {verdict}: use --accel-units {verdict} "
+                        f"(accel_units = {verdict!r} in the model file's [estimator])")
 
 
 def gravity_along_struts(geometry: HexapodGeometry) -> np.ndarray:
@@ -217,9 +229,11 @@ def check_accel_units(
     through each strut's ``accelerometers`` spec. The command line and
     :meth:`hexapod.pipeline.PoseEstimator.run` both call this.
     """
-    rest = rest_rows(t, warmup_s)
-    check_accel_levels(np.asarray(accels)[:rest], gravity_along_struts(geometry),
-                       accel_units=accel_units, volts_to_m_s2=volts_converter(accelerometers),
+    accels = np.asarray(accels, dtype=float)
+    specs = tuple(accelerometers)
+    check_accel_levels(accels[:rest_rows(t, warmup_s)], gravity_along_struts(geometry),
+                       accel_units=accel_units, volts_to_m_s2=volts_converter(specs),
+                       not_volts=[not inside_swing(accels[:, j], s) for j, s in enumerate(specs)],
                        source=source)
 
 

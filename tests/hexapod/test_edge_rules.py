@@ -64,3 +64,37 @@ def test_bad_rules_in_settings_name_the_field(field: str, value: object, match: 
 
     with pytest.raises(ConfigError, match=match):
         EstimatorSettings(**{field: value})
+
+
+@pytest.mark.parametrize("level, expected, unit", [
+    (9.2, 9.2, None), (9.2 / 9.80665, 9.2, "g"), (-9.2, 9.2, "flipped"),
+    (2.5 + 9.2 / 9.80665, 9.2, "V"), (2.5, 0.0, "V"), (0.05, 0.0, None), (-0.05, 0.1, None),
+    (5.0, 0.0, None), (0.3, 0.2, None),
+], ids=["fits", "g", "flipped", "volts", "volts-horizontal", "horizontal", "horizontal-sign",
+        "fits-nothing", "near-horizontal"])
+def test_one_strut_and_six_struts_judge_a_rest_level_alike(level: float, expected: float,
+                                                          unit: str | None) -> None:
+    # The single-strut chain's check and the six-strut recording's, on the same column.
+    from estimation.sensors.accelerometer import (
+        AccelerometerSpec,
+        check_accelerometer_units,
+        inside_swing,
+    )
+    from hexapod.errors import DataError
+
+    spec = AccelerometerSpec.kistler_8304b2()
+    column = level + 1e-3 * np.random.default_rng(1).normal(size=400)
+    words = {"g": "g read as m/s", "flipped": "flipped sensor axis", "V": "volts read as m/s"}
+    if unit is None:
+        check_accelerometer_units(column, spec, expected_rest_m_s2=expected)
+        edge_rules.check_accel_levels(column[:, None], [expected],
+                                      volts_to_m_s2=edge_rules.volts_converter([spec]),
+                                      not_volts=[not inside_swing(column, spec)])
+        return
+    with pytest.raises(DataError, match=words[unit]):
+        check_accelerometer_units(column, spec, expected_rest_m_s2=expected)
+    with pytest.raises(DataError, match="flipped sensor axis" if unit == "flipped"
+                       else f"it looks like {unit}"):
+        edge_rules.check_accel_levels(column[:, None], [expected],
+                                      volts_to_m_s2=edge_rules.volts_converter([spec]),
+                                      not_volts=[not inside_swing(column, spec)])
