@@ -9,7 +9,8 @@ the batch pass (:mod:`hexapod.pipeline.edge`) and the streaming
   that restart the filters, refused times, the step length a model is
   discretised with, and the time unit's plausible rates.
 - :mod:`~hexapod.edge_rules.units`: length units, the accelerometer's unit by
-  its rest level, and the strut lengths' unit by the stroke.
+  its rest level, the strut lengths' unit by the stroke, and the conversion of
+  accelerometer readings to m/s² (saturation judged on it).
 
 The table of all their numbers is in ``docs/pipeline.md`` ("Edge rules").
 """
@@ -35,6 +36,8 @@ from hexapod.edge_rules.units import (
     ACCEL_UNITS,
     LENGTH_UNITS,
     RECORDING_LENGTH_UNITS,
+    SATURATION_LSB,
+    accelerations_si,
     check_accel_levels,
     check_accel_units,
     check_lengths,
@@ -42,6 +45,7 @@ from hexapod.edge_rules.units import (
     gravity_along_struts,
     length_factor,
     rest_rows,
+    saturation_limits,
     volts_converter,
 )
 
@@ -54,10 +58,12 @@ __all__ = [
     "MAX_RATE_HZ",
     "MIN_RATE_HZ",
     "RECORDING_LENGTH_UNITS",
+    "SATURATION_LSB",
     "TIMESTAMP_ROUNDING",
     "TIME_UNITS",
     "TimeBase",
     "TimeRules",
+    "accelerations_si",
     "check_accel_levels",
     "check_accel_units",
     "check_lengths",
@@ -68,6 +74,7 @@ __all__ = [
     "gravity_along_struts",
     "length_factor",
     "rest_rows",
+    "saturation_limits",
     "step_key",
     "volts_converter",
 ]

@@ -25,8 +25,10 @@ option that converts it. The rules (the time unit's is
   fault detection. One function, called by the command line and by
   :meth:`hexapod.pipeline.PoseEstimator.run` alike.
 
-The conversions themselves (g, V and m/s²; standard gravity) are
-:mod:`estimation.sensors.units`'.
+The conversions of one reading (g, V and m/s²; standard gravity) are
+:mod:`estimation.sensors.units`'; :func:`accelerations_si` applies them to a
+recording's or a sample's six columns with each strut's spec, then the
+temperature compensation, and judges saturation (:func:`saturation_limits`).
 """
 
 from __future__ import annotations
@@ -36,18 +38,21 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from estimation.correction.temperature import compensate_temperature
 from estimation.errors import ConfigError, DataError
 from estimation.sensors.accelerometer import AccelerometerSpec, inside_swing, volts_to_acceleration
 from estimation.sensors.units import (
     REST_FLOOR_M_S2,
     REST_TOLERANCE,
     STANDARD_GRAVITY,
+    g_to_m_s2,
     rest_level_unit,
 )
 from hexapod.edge_rules.time_base import check_time_unit
 
 if TYPE_CHECKING:
     from hexapod.geometry import HexapodGeometry
+    from hexapod.pipeline.settings import EstimatorSettings
 
 #: Metres per length unit (``[actuators] units``, geometry and pose tables).
 LENGTH_UNITS: dict[str, float] = {"m": 1.0, "mm": 1e-3, "um": 1e-6, "inch": 0.0254}
@@ -60,6 +65,8 @@ ACCEL_UNITS: tuple[str, ...] = ("m/s2", "g", "V")
 #: at least ACCEL_FLOOR [m/s²] (the numbers of :func:`rest_level_unit`, named here).
 ACCEL_TOLERANCE = REST_TOLERANCE
 ACCEL_FLOOR = REST_FLOOR_M_S2
+#: A reading within this many LSB of the accelerometer's range is saturated.
+SATURATION_LSB = 1.5
 
 
 def length_factor(units: str) -> float:
@@ -237,6 +244,49 @@ def check_accel_units(
                        source=source)
 
 
+def saturation_limits(settings: EstimatorSettings) -> np.ndarray:
+    """``(6,)`` reading magnitude [m/s²] at or above which each accelerometer is saturated.
+
+    Within :data:`SATURATION_LSB` (1.5) LSB of the range: the top ADC code, and
+    the half-count of rounding a converted reading may add.
+    """
+    return np.array([s.range_m_s2 - SATURATION_LSB * s.lsb_m_s2 for s in settings.accelerometers])
+
+
+def accelerations_si(settings: EstimatorSettings, accel_range: np.ndarray, accels: np.ndarray,
+                     temperatures: np.ndarray | None = None, *, same: bool | None = None
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Readings ``(..., 6)`` in ``settings.accel_units`` to m/s², and where they saturate.
+
+    The readings are converted with each strut's accelerometer spec
+    (sensitivity and zero-g for V), then compensated for temperature
+    ``(..., 6)`` [°C] when given. Saturation is judged on the converted
+    reading itself, before the compensation moves it: ``|a| >= accel_range``
+    ``(6,)`` [m/s²]. ``same``: whether the six specs are equal (computed if None;
+    a streaming caller passes it, as comparing six specs costs more than converting).
+    """
+    units, specs = settings.accel_units, settings.accelerometers
+    if units == "m/s2" and temperatures is None:
+        a = np.asarray(accels, dtype=float)
+        return a, np.abs(a) >= accel_range
+    if same is None:
+        same = all(s == specs[0] for s in specs)
+    accels = np.asarray(accels, dtype=float)
+    if units == "V":
+        a = volts_to_acceleration(accels, specs[0]) if same else np.stack(
+            [volts_to_acceleration(accels[..., i], specs[i]) for i in range(6)], axis=-1)
+    elif units == "g":
+        a = g_to_m_s2(accels)
+    else:
+        a = accels
+    saturated = np.abs(a) >= accel_range
+    if temperatures is not None:
+        a = compensate_temperature(a, temperatures, specs[0]) if same else np.stack(
+            [compensate_temperature(a[..., i], temperatures[..., i], specs[i]) for i in range(6)],
+            axis=-1)
+    return np.asarray(a, dtype=float), saturated
+
+
 def check_units(
     t: np.ndarray,
     encoders: np.ndarray,
@@ -287,6 +337,8 @@ __all__ = [
     "ACCEL_UNITS",
     "LENGTH_UNITS",
     "RECORDING_LENGTH_UNITS",
+    "SATURATION_LSB",
+    "accelerations_si",
     "check_accel_levels",
     "check_accel_units",
     "check_lengths",
@@ -294,5 +346,6 @@ __all__ = [
     "gravity_along_struts",
     "length_factor",
     "rest_rows",
+    "saturation_limits",
     "volts_converter",
 ]

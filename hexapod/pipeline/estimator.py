@@ -22,6 +22,7 @@ import numpy as np
 
 from estimation.errors import ConfigError, DataError
 from hexapod.edge_rules import classify_steps
+from hexapod.edge_rules.units import accelerations_si
 from hexapod.encoder_corrections import EncoderCorrections
 from hexapod.io.recording import Recording
 from hexapod.io.results import PoseFlag
@@ -40,7 +41,6 @@ from hexapod.pipeline.monitor import ModelMonitor
 from hexapod.pipeline.results import EstimatedTrajectory, PoseEstimate
 from hexapod.pipeline.settings import EstimatorSettings
 from hexapod.pipeline.state import EstimatorState
-from hexapod.pipeline.units import accelerations_si
 from kinematics.forward import ForwardSolver
 
 if TYPE_CHECKING:
@@ -191,7 +191,7 @@ class PoseEstimator:
                       ) -> tuple[np.ndarray, np.ndarray]:
         """Readings ``(..., 6)`` in m/s², temperature-compensated, and the saturation mask.
 
-        See :func:`hexapod.pipeline.units.accelerations_si`.
+        See :func:`hexapod.edge_rules.units.accelerations_si`.
         """
         return accelerations_si(self.settings, self.context.accel_range, accels, temperatures,
                                 same=self.context.same_accelerometers)

@@ -20,10 +20,10 @@ from scipy.ndimage import median_filter
 
 from estimation.errors import DataError
 from estimation.faults import FaultReport, SensorFault, detect_faults
+from hexapod.edge_rules.units import accelerations_si, saturation_limits
 from hexapod.io.recording import Recording
 from hexapod.model import Hexapod
 from hexapod.pipeline.settings import EstimatorSettings
-from hexapod.pipeline.units import accelerations_si, saturation_limits
 from kinematics.forward import ForwardSolver
 from kinematics.strut_motion import coupling_from_lengths
 

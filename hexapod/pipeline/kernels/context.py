@@ -18,10 +18,10 @@ import numpy as np
 import pinocchio as pin
 
 from hexapod.edge_rules import step_key
+from hexapod.edge_rules.units import saturation_limits
 from hexapod.model import Hexapod
 from hexapod.pipeline.bank import BankModel, bank_model
 from hexapod.pipeline.settings import EstimatorSettings
-from hexapod.pipeline.units import saturation_limits
 from kinematics import tcp_adjoint
 from kinematics.forward import ForwardSolver
 from kinematics.strut_motion import anchor_skews
