@@ -21,11 +21,12 @@ from estimation.faults import FaultSpec
 from estimation.filters.models import StrutModelSpec
 from estimation.sensors.accelerometer import AccelerometerSpec
 from estimation.sensors.encoder import EncoderSpec
+from hexapod.edge_rules import ACCEL_UNITS
+from hexapod.edge_rules.time_base import check_rule_values
 
 __all__ = ["ACCEL_UNITS", "MACHINE_KEYS", "SPEC_KEYS", "check_settings", "estimator_values"]
 
 #: Accelerometer units a recording may use.
-ACCEL_UNITS: tuple[str, ...] = ("m/s2", "V", "g")
 _N = 6
 #: Keys of ``[estimator]`` that are the strut model's (:class:`StrutModelSpec` fields).
 SPEC_KEYS = frozenset(f.name for f in fields(StrutModelSpec))
@@ -80,12 +81,11 @@ def check_settings(values: Mapping[str, Any]) -> dict[str, Any]:
         raise ConfigError(
             f"EstimatorSettings.filter_mode: {values['filter_mode']!r}; expected 'full' or 'steady'"
         )
-    for name, low, high in (("warmup_s", 0.0, math.inf), ("dt_tolerance", 0.0, 0.5),
-                            ("max_gap_factor", 1.0, math.inf)):
-        value = values[name]
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and low <= value < high):
-            raise ConfigError(
-                f"EstimatorSettings.{name}: {value!r}; expected a number in [{low}, {high})")
+    value = values["warmup_s"]
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
+        raise ConfigError(f"EstimatorSettings.warmup_s: {value!r}; expected a number in [0.0, inf)")
+    # The time base's rules are the edge's (one check, shared with the reader's).
+    check_rule_values(values["dt_tolerance"], values["max_gap_factor"], owner="EstimatorSettings")
     out["mode_range_hz"] = _mode_ranges(values["mode_range_hz"])
     if values["monitor"] is not None and not isinstance(values["monitor"], MonitorSpec):
         raise ConfigError(f"EstimatorSettings.monitor: {values['monitor']!r}; expected a "

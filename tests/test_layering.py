@@ -43,8 +43,11 @@ UPPER_ROOMS: dict[str, set[str]] = {
                     "hexapod.calibration", "hexapod.fleet"},
     "hexapod.__main__": {"hexapod.cli"},
 }
-#: ``hexapod.io`` reads and writes tables; of ``hexapod`` it knows only the errors.
-IO_MAY_IMPORT = {"hexapod.io", "hexapod.errors"}
+#: ``hexapod.edge_rules`` (a recording's time base and units) sits at the bottom: of ``hexapod``
+#: it knows only the errors. ``hexapod.io`` reads and writes tables by those rules.
+EDGE = "hexapod.edge_rules"
+EDGE_MAY_IMPORT = {EDGE, "hexapod.errors"}
+IO_MAY_IMPORT = {"hexapod.io", "hexapod.errors", EDGE}
 #: The infrastructure all three packages use (lazy attributes, atomic writes, compiled
 #: libraries) sits below everything: of the project it knows only the errors.
 INFRA = "estimation._infra"
@@ -153,7 +156,7 @@ def _cycles(graph: dict[str, dict[str, int]]) -> list[list[str]]:
 
 def _room(module: str) -> str:
     """The room of a ``hexapod`` module: an upper package or module, or ``hexapod.io``, or low."""
-    for room in (*UPPER_ROOMS, "hexapod.io"):
+    for room in (*UPPER_ROOMS, "hexapod.io", EDGE):
         if module == room or module.startswith(room + "."):
             return room
     return "low"
@@ -214,9 +217,11 @@ def test_infrastructure_imports_only_the_errors():
 def _may_import(a: str, b: str) -> bool:
     """Whether ``hexapod`` module ``a`` may import ``hexapod`` module ``b``: io < low < upper rooms."""
     room, other = _room(a), _room(b)
+    if room == EDGE:
+        return other == room or b in EDGE_MAY_IMPORT
     if room == "hexapod.io":
-        return other == room or b in IO_MAY_IMPORT
-    return other in (room, "hexapod.io", "low") or other in UPPER_ROOMS.get(room, set())
+        return other in (room, EDGE) or b in IO_MAY_IMPORT
+    return other in (room, "hexapod.io", EDGE, "low") or other in UPPER_ROOMS.get(room, set())
 
 
 def test_hexapod_rooms_import_downwards_only():

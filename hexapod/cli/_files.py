@@ -27,6 +27,8 @@ __all__ = [
 #: The twin's toolpaths (``hexapod.twin.toolpath.TOOLPATHS``, which a test holds equal),
 #: spelt out here so that building the parser does not import the twin.
 TOOLPATH_NAMES: tuple[str, ...] = ("circle", "helix", "moves", "sweep")
+#: The edge rules' units of a recording (``hexapod.edge_rules.RECORDING_LENGTH_UNITS`` and
+#: ``TIME_UNITS``, which a test holds equal), spelt out for the same reason.
 LENGTH_UNITS: tuple[str, ...] = ("m", "mm", "um")
 TIME_UNITS: tuple[str, ...] = ("s", "ms", "us")
 

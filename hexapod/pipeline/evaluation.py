@@ -15,7 +15,7 @@ from estimation.errors import DataError
 from hexapod.io.recording import Recording
 from hexapod.model import Hexapod
 from hexapod.pipeline.accuracy import Accuracy, accuracy
-from hexapod.pipeline.batch import run_recording
+from hexapod.pipeline.batch import check_recording, run_recording
 from hexapod.pipeline.estimator import PoseEstimator
 from hexapod.pipeline.identify import MachineIdentification, identify_machine
 from hexapod.pipeline.prepass import Prepass, prepass
@@ -98,8 +98,11 @@ def evaluate(
     if solver is None:
         solver = ForwardSolver.from_model(hexapod.model, home=hexapod.geometry.home_pose)
     identify = identify if identify is not None else not settings.identified
-    if before is None and (identify or settings.faults is not None):
-        before = prepass(hexapod, recording, settings, solver)
+    if before is None:
+        # Checked once here; the passes below are given the pre-pass and do not check again.
+        check_recording(settings, hexapod.geometry, recording)
+        if identify or settings.faults is not None:
+            before = prepass(hexapod, recording, settings, solver)
     identification = None
     if identify:
         identification = identify_machine(hexapod, recording, settings, solver=solver,

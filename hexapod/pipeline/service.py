@@ -28,12 +28,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 from estimation.errors import ConfigError
+from hexapod.edge_rules import (
+    RECORDING_LENGTH_UNITS,
+    TIME_UNITS,
+    check_accel_units,
+    check_lengths,
+    check_time,
+    check_time_unit,
+)
 from hexapod.encoder_corrections import EncoderCorrections
-from hexapod.io import Recording, check_time, read_recording
-from hexapod.io.units import LENGTH_SCALES, TIME_SCALES, check_units
+from hexapod.io import Recording, read_recording
 from hexapod.model import Hexapod
 from hexapod.pipeline.accuracy import Accuracy
 from hexapod.pipeline.estimator import PoseEstimator
@@ -97,7 +102,7 @@ class EstimateRequest:
     progress: bool | None = None
 
     def __post_init__(self) -> None:
-        for name, allowed in (("time_units", TIME_SCALES), ("length_units", LENGTH_SCALES)):
+        for name, allowed in (("time_units", TIME_UNITS), ("length_units", RECORDING_LENGTH_UNITS)):
             if getattr(self, name) not in allowed:
                 raise ConfigError(f"{name}: {getattr(self, name)!r}; expected one of "
                                   f"{tuple(allowed)}")
@@ -199,44 +204,33 @@ class EstimateOutcome:
         return {"samples": self.rows, "flagged": self.flagged}
 
 
-def convert_units(recording: Recording, *, time_units: str = "s",
-                  length_units: str = "m") -> Recording:
-    """``recording`` with ``t`` and the encoders converted to s and m (unchanged if already)."""
+def convert_units(recording: Recording, *, time_units: str = "s", length_units: str = "m",
+                  settings: EstimatorSettings | None = None) -> Recording:
+    """``recording`` with ``t`` and the encoders converted to s and m (unchanged if already);
+    its notes worded again by the time rules of ``settings`` (default: the shipped ones)."""
+    from hexapod.edge_rules import LENGTH_UNITS
+
     if time_units == "s" and length_units == "m":
         return recording
-    t = recording.t * TIME_SCALES[time_units]
-    # The gap notes were worded in the file's unit; say them again in seconds.
-    notes = check_time(t, recording.source, max_gap_factor=None).notes(recording.source)
-    return Recording(t=t, encoders=recording.encoders * LENGTH_SCALES[length_units],
+    t = recording.t * TIME_UNITS[time_units]
+    # The gap notes were worded in the file's unit; say them again in seconds (the
+    # steps' ratios to the median, hence their kinds, do not change).
+    rules = None if settings is None else settings.time_rules
+    notes = check_time(t, recording.source, rules=rules).notes(recording.source)
+    return Recording(t=t, encoders=recording.encoders * LENGTH_UNITS[length_units],
                      accels=recording.accels, temperatures=recording.temperatures,
                      reference=recording.reference, source=recording.source, notes=notes)
 
 
-def gravity_along_struts(hexapod: Hexapod) -> np.ndarray:
-    """``(6,)`` rest reading of each axial accelerometer at the home pose [m/s²]: ``-u_i·g``."""
-    from kinematics import GRAVITY_BASE, strut_directions
-
-    g = hexapod.geometry
-    u = strut_directions(g.base_anchors, g.platform_anchors, g.home_pose)
-    return -np.einsum("ij,j->i", u, np.asarray(GRAVITY_BASE, dtype=float))
-
-
 def check_six_strut_units(recording: Recording, machine: Machine) -> None:
-    """Unit sanity of a six-strut recording for ``machine`` (see :mod:`hexapod.io.units`)."""
-    from estimation.sensors.accelerometer import volts_to_acceleration
-
-    specs = tuple(machine.settings.accelerometers)
-
-    def volts(levels: np.ndarray) -> np.ndarray:
-        return np.array([float(volts_to_acceleration(v, s))
-                         for v, s in zip(levels, specs, strict=True)])
-
-    g = machine.hexapod.geometry
-    check_units(recording.t, recording.encoders, recording.accels,
-                stroke=(g.length_min, g.length_max),
-                gravity_along_struts=gravity_along_struts(machine.hexapod),
-                accel_units=machine.settings.accel_units, volts_to_m_s2=volts,
-                source=recording.source)
+    """Unit sanity of a six-strut recording for ``machine`` (:mod:`hexapod.edge_rules.units`):
+    the time unit by the sample rate, lengths by the stroke, accelerometers by gravity at rest."""
+    g, settings = machine.hexapod.geometry, machine.settings
+    check_time_unit(recording.t, source=recording.source)
+    check_lengths(recording.encoders, (g.length_min, g.length_max), source=recording.source)
+    check_accel_units(recording.t, recording.accels, g, accel_units=settings.accel_units,
+                      accelerometers=settings.accelerometers, warmup_s=settings.warmup_s,
+                      source=recording.source)
 
 
 def prepare(recording: Recording | str | os.PathLike[str], machine: Machine,
@@ -247,9 +241,10 @@ def prepare(recording: Recording | str | os.PathLike[str], machine: Machine,
     ``note`` receives each line worth knowing (gaps, the corrections applied).
     """
     if not isinstance(recording, Recording):
-        recording = read_recording(recording)
+        # Read by the time rules the estimator will run with: a file it accepts is read.
+        recording = read_recording(recording, rules=machine.settings.time_rules)
     recording = convert_units(recording, time_units=request.time_units,
-                              length_units=request.length_units)
+                              length_units=request.length_units, settings=machine.settings)
     if machine.corrections.active:
         recording = machine.corrections.apply(recording)
         if note is not None:
@@ -328,7 +323,6 @@ __all__ = [
     "check_six_strut_units",
     "convert_units",
     "estimate_file",
-    "gravity_along_struts",
     "prepare",
     "write_outcome_lines",
 ]

@@ -28,6 +28,7 @@ from estimation.filters.models import StrutModelSpec
 from estimation.sensors.accelerometer import AccelerometerSpec
 from estimation.sensors.encoder import EncoderSpec
 from hexapod.config import Config, load_config
+from hexapod.edge_rules import TimeRules
 from hexapod.estimator_table import (
     ACCEL_UNITS,
     MACHINE_KEYS,
@@ -138,6 +139,11 @@ class EstimatorSettings:
         given = {f.name: getattr(self, f.name) for f in fields(self)}
         for name, value in check_settings(given).items():
             object.__setattr__(self, name, value)
+
+    @property
+    def time_rules(self) -> TimeRules:
+        """The time base's rules (:mod:`hexapod.edge_rules`): ``dt_tolerance``, ``max_gap_factor``."""
+        return TimeRules(self.dt_tolerance, self.max_gap_factor)
 
     @property
     def identified(self) -> bool:
