@@ -39,7 +39,8 @@ from hexapod.errors import ConfigError, KinematicsError
 from hexapod.geometry import HexapodGeometry
 from hexapod.io.recording import Recording
 from hexapod.model import Hexapod
-from hexapod.twin.strut_bed import StrutBedSpec, drive_struts
+from hexapod.twin.floor import floor_acceleration
+from hexapod.twin.strut_bed import FLOOR_STREAM, StrutBedSpec, drive_struts
 from hexapod.twin.toolpath import MotionLimits, Trajectory, make_toolpath, tcp_to_platform
 from kinematics import rt_to_xyzquat, xyzquat_to_rt
 from kinematics.forward import ForwardSolver
@@ -87,12 +88,21 @@ class HexapodTwinSpec:
         Timestamp jitter of the DAQ: each sample is taken up to this far
         [s] from its nominal instant (uniform), in whole physics steps, as
         an acquisition system without a hardware clock does; 0: regular.
+    floor_vibration_m_s2, floor_vibration_hz
+        The floor under the machine: rms acceleration per base axis [m/s²]
+        (0: a still floor) in a band around ``floor_vibration_hz`` [Hz]
+        (:mod:`hexapod.twin.floor`). Each strut's mode is shaken by, and its
+        accelerometer reads, the part along its axis; encoders and the
+        reference stand on the same floor. The struts' own
+        ``floor_vibration_*`` fields are the single bed's and not used here.
     """
 
     struts: tuple[StrutBedSpec, ...] = field(default_factory=_default_struts)
     limits: MotionLimits = field(default_factory=MotionLimits)
     accel_output: str = "m/s2"
     sample_jitter_s: float = 0.0
+    floor_vibration_m_s2: float = 0.0
+    floor_vibration_hz: float = 15.0
 
     def __post_init__(self) -> None:
         if len(self.struts) != 6:
@@ -111,6 +121,11 @@ class HexapodTwinSpec:
                 and 0 <= self.sample_jitter_s < 0.5 / self.sample_rate_hz):
             raise ConfigError(f"HexapodTwinSpec.sample_jitter_s: {self.sample_jitter_s!r}; "
                               f"expected 0 <= jitter < half the period {0.5 / self.sample_rate_hz} s")
+        for name in ("floor_vibration_m_s2", "floor_vibration_hz"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and (value >= 0 if name.endswith("s2") else value > 0)):
+                raise ConfigError(f"HexapodTwinSpec.{name}: {value!r}; expected a finite number "
+                                  f"{'>= 0' if name.endswith('s2') else '> 0'}")
 
     @property
     def sample_rate_hz(self) -> float:
@@ -214,7 +229,8 @@ def simulate_hexapod(
     commanded = tcp_to_platform(tcp, geometry.T_platform_tcp)
     P_dot, P_ddot = anchor_motion(b, commanded.poses, commanded.velocity, commanded.omega,
                                   commanded.acceleration, commanded.alpha)
-    L_cmd, _, _, _ = strut_rates(geometry.base_anchors, geometry.platform_anchors, commanded.poses, P_dot)
+    L_cmd, u_cmd, _, _ = strut_rates(geometry.base_anchors, geometry.platform_anchors,
+                                     commanded.poses, P_dot)
     L_home = geometry.home_lengths
     rng = np.random.default_rng(seed)
     # The DAQ's sampling instants (a separate stream: jitter leaves the noise as it was).
@@ -224,7 +240,14 @@ def simulate_hexapod(
     temperature = np.empty((6, t.size))
     lengths, lengths_dot, lengths_ddot = np.empty((3, t.size, 6))
     encoders = np.empty((n, 6))
-    motors, _, ends, end_vs, end_as = drive_struts(spec.struts, L_cmd - L_home, dt)
+    floor = None
+    if spec.floor_vibration_m_s2 > 0:
+        # One floor under all six struts, along each one's axis; its own random stream.
+        floor_xyz = floor_acceleration(t.size, dt, spec.floor_vibration_m_s2,
+                                       spec.floor_vibration_hz,
+                                       np.random.default_rng([seed, FLOOR_STREAM]), axes=3)
+        floor = np.einsum("nij,nj->ni", u_cmd, floor_xyz)
+    motors, _, ends, end_vs, end_as = drive_struts(spec.struts, L_cmd - L_home, dt, floor)
     for i, strut in enumerate(spec.struts):
         motor, end, end_v, end_a = motors[:, i], ends[:, i], end_vs[:, i], end_as[:, i]
         temperature[i] = strut.temperature_start_c + strut.temperature_rate_k_per_s * t
@@ -252,11 +275,12 @@ def simulate_hexapod(
     platform = fk.poses
     c = coupling_from_lengths(a, b, platform, lengths_dot)
     axial = lengths_ddot + c
+    sensed = axial if floor is None else axial + floor  # the accelerometers read the absolute
     transverse = transverse_specific_force(a, b, commanded.poses, P_ddot)
     accels = np.empty((n, 6))
     for i, strut in enumerate(spec.struts):
         reading = simulate_accelerometer(
-            strut.accelerometer, t, axial[:, i], transverse_specific_force=transverse[:, i],
+            strut.accelerometer, t, sensed[:, i], transverse_specific_force=transverse[:, i],
             temperature_c=temperature[i], rng=rng, output=spec.accel_output,
         )
         accels[:, i] = reading[pick]

@@ -8,7 +8,8 @@ Signal path, simulated at ``oversample × sample_rate_hz`` and sampled at
       -> ball screw: lead error, backlash (a play of width ``backlash_m``) -> nut
       -> structural mode (``mode_frequency_hz``, ``mode_damping``) -> strut end
       -> accelerometer (strut-end specific force) and laser interferometer
-    plus thermal growth of the strut and the sensor temperature drift.
+    plus thermal growth of the strut and the sensor temperature drift, and
+    optionally a vibrating floor (:mod:`hexapod.twin.floor`).
 
 The laser, like the paper's, measures displacement from where it was zeroed
 (the first sample), so constant offsets between the sensors do not count.
@@ -29,6 +30,7 @@ from scipy.linalg import expm
 from estimation.sensors.accelerometer import AccelerometerSpec, simulate_accelerometer
 from estimation.sensors.encoder import EncoderSpec, lead_error, simulate_encoder
 from hexapod.errors import ConfigError
+from hexapod.twin.floor import floor_acceleration, mode_response_to_floor
 from hexapod.twin.profiles import point_to_point
 
 __all__ = [
@@ -42,6 +44,9 @@ __all__ = [
     "second_order_response",
     "simulate_strut_bed",
 ]
+
+#: Seed-sequence key of the floor vibration's own random stream.
+FLOOR_STREAM = 0xF1002
 
 
 def _check_positive(owner: str, names: tuple[str, ...], obj: object, *,
@@ -66,6 +71,10 @@ class MoveSpec:
         Duration of each of the two moves [s].
     rest_before_s, rest_between_s, rest_after_s
         Rests [s]; the first one also serves to estimate the accelerometer bias.
+        ``rest_between_s`` also separates one out-and-back cycle from the next;
+        zero reverses without a rest.
+    cycles
+        Number of out-and-back cycles [-] (1: the paper's single run).
     """
 
     stroke_m: float = 0.3
@@ -73,25 +82,36 @@ class MoveSpec:
     rest_before_s: float = 1.0
     rest_between_s: float = 0.5
     rest_after_s: float = 1.0
+    cycles: int = 1
 
     def __post_init__(self) -> None:
         _check_positive("MoveSpec", ("stroke_m", "move_duration_s", "rest_before_s",
                                      "rest_between_s", "rest_after_s"), self,
                         allow_zero=("rest_between_s",))
+        if not isinstance(self.cycles, int) or not 1 <= self.cycles <= 100:
+            raise ConfigError(f"MoveSpec.cycles: {self.cycles!r}; expected an integer 1..100")
 
     @property
     def total_s(self) -> float:
         """Length of the whole record [s]."""
-        return (self.rest_before_s + 2 * self.move_duration_s + self.rest_between_s
+        cycle = 2 * self.move_duration_s + self.rest_between_s
+        return (self.rest_before_s + cycle + (self.cycles - 1) * (cycle + self.rest_between_s)
                 + self.rest_after_s)
 
 
 def move_command(move: MoveSpec, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Commanded position, velocity, acceleration ``(N,)`` [m, m/s, m/s²] at times ``t``."""
-    t_back = move.rest_before_s + move.move_duration_s + move.rest_between_s
-    out = point_to_point(t, 0.0, move.stroke_m, move.rest_before_s, move.move_duration_s)
-    back = point_to_point(t, 0.0, -move.stroke_m, t_back, move.move_duration_s)
-    return out[0] + back[0], out[1] + back[1], out[2] + back[2]
+    period = 2 * (move.move_duration_s + move.rest_between_s)
+    x, v, a = (np.zeros_like(t) for _ in range(3))
+    for k in range(move.cycles):
+        t_out = move.rest_before_s + k * period
+        t_back = t_out + move.move_duration_s + move.rest_between_s
+        out = point_to_point(t, 0.0, move.stroke_m, t_out, move.move_duration_s)
+        back = point_to_point(t, 0.0, -move.stroke_m, t_back, move.move_duration_s)
+        if move.cycles == 1:  # the single run's sums as they always were, to the bit
+            return out[0] + back[0], out[1] + back[1], out[2] + back[2]
+        x, v, a = x + out[0] + back[0], v + out[1] + back[1], a + out[2] + back[2]
+    return x, v, a
 
 
 @dataclass(frozen=True)
@@ -117,6 +137,13 @@ class StrutBedSpec:
         Interferometer resolution and its ± scale uncertainty (1.1 ppm).
     encoder, accelerometer, move
         The sensors (engineer A's models) and the move.
+    floor_vibration_m_s2, floor_vibration_hz
+        Floor vibration along the strut axis: rms acceleration [m/s²] (0:
+        none) in a band around ``floor_vibration_hz`` [Hz]
+        (:mod:`hexapod.twin.floor`). It excites the mode and is read by the
+        accelerometer; the encoder and the laser stand on the same floor. On
+        the single-strut bed only: the six-strut twin's floor is
+        :class:`~hexapod.twin.hexapod_twin.HexapodTwinSpec`'s.
     """
 
     sample_rate_hz: float = 1000.0
@@ -134,14 +161,17 @@ class StrutBedSpec:
     encoder: EncoderSpec = field(default_factory=EncoderSpec.paper_bed)
     accelerometer: AccelerometerSpec = field(default_factory=AccelerometerSpec.kistler_8304b2)
     move: MoveSpec = field(default_factory=MoveSpec)
+    floor_vibration_m_s2: float = 0.0
+    floor_vibration_hz: float = 15.0
 
     def __post_init__(self) -> None:
         _check_positive("StrutBedSpec", (
             "sample_rate_hz", "servo_bandwidth_hz", "servo_damping", "backlash_m",
             "mode_frequency_hz", "mode_damping", "thermal_growth_m_per_k",
-            "temperature_rate_k_per_s", "laser_resolution_m", "laser_scale_ppm"), self,
+            "temperature_rate_k_per_s", "laser_resolution_m", "laser_scale_ppm",
+            "floor_vibration_m_s2", "floor_vibration_hz"), self,
             allow_zero=("backlash_m", "thermal_growth_m_per_k", "temperature_rate_k_per_s",
-                        "laser_scale_ppm"))
+                        "laser_scale_ppm", "floor_vibration_m_s2"))
         if not isinstance(self.oversample, int) or not 1 <= self.oversample <= 100:
             raise ConfigError(f"StrutBedSpec.oversample: {self.oversample!r}; expected 1..100")
         if self.mode_frequency_hz * 2.5 > self.sample_rate_hz * self.oversample:
@@ -258,7 +288,8 @@ def backlash(drive: np.ndarray, width: float) -> np.ndarray:
 
 
 def drive_struts(
-    specs: Sequence[StrutBedSpec], commands: np.ndarray, dt: float
+    specs: Sequence[StrutBedSpec], commands: np.ndarray, dt: float,
+    floor: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The drive chains of struts ``specs`` for stroke commands ``(M, S)`` [m] every ``dt`` [s].
 
@@ -268,6 +299,12 @@ def drive_struts(
     end_velocity, end_acceleration)``, each ``(M, S)`` in m, m/s, m/s²; column
     ``j`` is strut ``j``'s chain alone (:func:`drive_strut`), to the bit: the
     struts only share the time loop. Used by the single-strut bed and the six-strut twin.
+
+    ``floor`` ``(M, S)`` [m/s²]: the floor's acceleration along each strut
+    axis, which shakes the strut end about the nut
+    (:func:`hexapod.twin.floor.mode_response_to_floor`); the returned
+    acceleration stays the end's relative one (an accelerometer reads it plus
+    ``floor``). None: a still floor.
     """
     w_s = np.array([2 * np.pi * spec.servo_bandwidth_hz for spec in specs])
     c_s = np.array([2 * spec.servo_damping * w for spec, w in zip(specs, w_s, strict=True)])
@@ -278,15 +315,22 @@ def drive_struts(
     w = np.array([2 * np.pi * spec.mode_frequency_hz for spec in specs])
     c = np.array([2 * spec.mode_damping * wj for spec, wj in zip(specs, w, strict=True)])
     end, end_v, nut_v = second_order_response(nut, w, c, dt)
-    end_a = w * w * (nut - end) + c * (nut_v - end_v)
+    if floor is None:
+        end_a = w * w * (nut - end) + c * (nut_v - end_v)
+        return motor, nut, end, end_v, end_a
+    # The system is linear: the floor's deflection adds to the nut-driven one.
+    shaken, shaken_v = mode_response_to_floor(floor, w, c, dt)
+    end, end_v = end + shaken, end_v + shaken_v
+    end_a = w * w * (nut - end) + c * (nut_v - end_v) - floor
     return motor, nut, end, end_v, end_a
 
 
 def drive_strut(
-    spec: StrutBedSpec, command: np.ndarray, dt: float
+    spec: StrutBedSpec, command: np.ndarray, dt: float, floor: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """One strut's :func:`drive_struts` for a stroke command ``(M,)``; each output ``(M,)``."""
-    return tuple(a[:, 0] for a in drive_struts([spec], command[:, None], dt))  # type: ignore[return-value]
+    shaken = None if floor is None else floor[:, None]
+    return tuple(a[:, 0] for a in drive_struts([spec], command[:, None], dt, shaken))  # type: ignore[return-value]
 
 
 def simulate_strut_bed(spec: StrutBedSpec, seed: int, *, accel_output: str = "m/s2"
@@ -308,10 +352,17 @@ def simulate_strut_bed(spec: StrutBedSpec, seed: int, *, accel_output: str = "m/
     t_fine = np.arange(n * spec.oversample) / fs_fine
     dt = 1.0 / fs_fine
     cmd, cmd_v, _ = move_command(spec.move, t_fine)
-    motor, nut, end, end_v, end_a = drive_strut(spec, cmd, dt)
+    floor = None
+    if spec.floor_vibration_m_s2 > 0:
+        # Its own stream: a still floor leaves every other draw of the seed as it was.
+        floor = floor_acceleration(t_fine.size, dt, spec.floor_vibration_m_s2,
+                                   spec.floor_vibration_hz,
+                                   np.random.default_rng([seed, FLOOR_STREAM]))[:, 0]
+    motor, nut, end, end_v, end_a = drive_strut(spec, cmd, dt, floor)
     temperature = spec.temperature_start_c + spec.temperature_rate_k_per_s * t_fine
     growth = spec.thermal_growth_m_per_k * (temperature - temperature[0])
-    accel_fine = simulate_accelerometer(spec.accelerometer, t_fine, end_a,
+    sensed = end_a if floor is None else end_a + floor  # the accelerometer reads the absolute
+    accel_fine = simulate_accelerometer(spec.accelerometer, t_fine, sensed,
                                         temperature_c=temperature, rng=rng, output=accel_output)
     pick = slice(None, None, spec.oversample)
     truth = end[pick] + growth[pick]
