@@ -23,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from benchmarks._widened import machine_case
+from estimation.errors import HexapodError
 from hexapod import Hexapod
 from hexapod.geometry import DEFAULT_SYMMETRIC, HexapodGeometry
 from hexapod.pipeline.settings import EstimatorSettings
@@ -80,7 +81,11 @@ def fast_struts(seeds: list[int], paths: tuple[str, ...], settings: EstimatorSet
         spec = random_twin(seed, FAST_RANGES)
         for name in paths:
             path = fast_path(name, hexapod, 1.0 / (spec.sample_rate_hz * spec.oversample))
-            rows.append({"path": name, **machine_case(hexapod, solver, spec, path, seed, settings)})
+            try:
+                rows.append({"path": name,
+                             **machine_case(hexapod, solver, spec, path, seed, settings)})
+            except HexapodError as exc:  # what the command would exit with: no result
+                rows.append({"path": name, "seed": seed, "error": f"{type(exc).__name__}: {exc}"})
             if progress is not None:
                 progress(rows[-1])
     return rows

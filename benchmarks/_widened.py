@@ -15,6 +15,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from estimation.errors import HexapodError
 from estimation.faults.spec import SensorFault
 from estimation.identification import StrutIdentification
 from hexapod import Hexapod
@@ -68,12 +69,21 @@ def single_strut(seed: int, config: Config) -> dict:
     ref = rec.reference - rec.reference[0]
     enc = float(np.std(rec.encoder - rec.encoder[0] - ref))
     ident = identify_recording(rec, config)
-    fused = fuse_recording(rec, config, spec=ident.spec)
-    told = fuse_recording(rec, config, spec=replace(ident.spec, mode_frequency_hz=bed.mode_frequency_hz,
-                                                    mode_damping=bed.mode_damping))
+    told_spec = replace(ident.spec, mode_frequency_hz=bed.mode_frequency_hz,
+                        mode_damping=bed.mode_damping)
+    errors, ratios, guarded = [], [], 0
+    for spec in (ident.spec, told_spec):
+        try:
+            fused = fuse_recording(rec, config, spec=spec)
+        except HexapodError as exc:  # what the command would exit with: no result
+            errors.append(f"{type(exc).__name__}: {exc}")
+            ratios.append(None)
+            continue
+        ratios.append(float(np.std(fused.position - fused.position[0] - ref)) / enc)
+        if spec is ident.spec:
+            guarded = int(np.count_nonzero(fused.flags.astype(np.int64) & (1 << 13)))
+    ratio, told_ratio = ratios
     speed = float(np.abs(run.strut_end_velocity).max())
-    ratio = float(np.std(fused.position - fused.position[0] - ref)) / enc
-    told_ratio = float(np.std(told.position - told.position[0] - ref)) / enc
     return {"seed": seed, "kind": kind, **_bed_draws(bed),
             "floor_um_s": 1e6 * bed.floor_vibration_m_s2 / (2 * np.pi * bed.floor_vibration_hz),
             "floor_hz": bed.floor_vibration_hz, "stroke_mm": 1e3 * bed.move.stroke_m,
@@ -82,7 +92,7 @@ def single_strut(seed: int, config: Config) -> dict:
             "encoder_um": 1e6 * enc, "ratio": ratio, "told_ratio": told_ratio,
             "identified": bool(ident.excited),
             "identified_hz": float(ident.spec.mode_frequency_hz) if ident.excited else None,
-            "guarded_rows": int(np.count_nonzero(fused.flags.astype(np.int64) & (1 << 13))),
+            "guarded_rows": guarded, "error": "; ".join(errors) or None,
             "cause": _strut_cause(ident, bed.mode_frequency_hz, bed.mode_damping)}
 
 
@@ -155,8 +165,14 @@ def six_struts(seed: int, hexapod: Hexapod, solver: ForwardSolver,
     move = random_toolpath(np.random.default_rng([seed, 0x6]), MOVE_KINDS[seed % len(MOVE_KINDS)],
                            g.T_base_home * g.T_platform_tcp,
                            1.0 / (spec.sample_rate_hz * spec.oversample))
-    row = machine_case(hexapod, solver, replace(spec, limits=move.limits), move.trajectory, seed,
-                       settings)
+    try:
+        row = machine_case(hexapod, solver, replace(spec, limits=move.limits), move.trajectory,
+                           seed, settings)
+    except HexapodError as exc:  # what the command would exit with: no result
+        row = {"seed": seed, "sample_rate_hz": spec.sample_rate_hz,
+               "error": f"{type(exc).__name__}: {exc}", "struts": [],
+               **dict.fromkeys(("position_ratio", "orientation_ratio", "told_position_ratio",
+                                "told_orientation_ratio"))}
     a = spec.struts[0]
     return {"kind": move.kind, "size_mm": 1e3 * move.size_m, "feed_mm_s": 1e3 * move.limits.feed,
             "servo_bandwidth_hz": [s.servo_bandwidth_hz for s in spec.struts],

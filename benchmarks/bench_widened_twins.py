@@ -39,12 +39,21 @@ def _note(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
 
-def _counts(ratio: list[float], told: list[float]) -> dict:
-    r, b = np.array(ratio), np.array(told)
-    return {"n": int(r.size), "worse_than_encoder": int(np.sum(r > 1.0)),
-            "within_10pct_of_told": int(np.sum(r <= 1.1 * b)),
-            "median_ratio": float(np.median(r)), "worst_ratio": float(np.max(r)),
-            "median_told_ratio": float(np.median(b))}
+def _counts(ratio: list[float | None], told: list[float | None]) -> dict:
+    """Goal counts; a run with no result (the command would exit with an error) is within
+    nothing and counted apart."""
+    r = np.array([np.nan if v is None else v for v in ratio])
+    b = np.array([np.nan if v is None else v for v in told])
+    ok = np.isfinite(r)
+    return {"n": int(r.size), "no_result": int(np.sum(~ok)),
+            "worse_than_encoder": int(np.sum(r[ok] > 1.0)),
+            "within_10pct_of_told": int(np.sum(r[ok] <= 1.1 * b[ok])),
+            "median_ratio": float(np.median(r[ok])), "worst_ratio": float(np.max(r[ok])),
+            "median_told_ratio": float(np.nanmedian(b))}
+
+
+def _f(value: float | None) -> str:
+    return "no result" if value is None else f"{value:.3f}"
 
 
 def _summary(single: list[dict], six: list[dict]) -> dict:
@@ -71,9 +80,9 @@ def _range_text() -> str:
 
 def _goal_line(name: str, c: dict) -> str:
     share = c["within_10pct_of_told"] / c["n"]
-    return (f"| {name} | {c['n']} | {c['worse_than_encoder']} | {c['within_10pct_of_told']} "
-            f"({share:.0%}) | {c['median_ratio']:.3f} | {c['worst_ratio']:.3f} | "
-            f"{c['median_told_ratio']:.3f} |")
+    return (f"| {name} | {c['n']} | {c['worse_than_encoder']} | {c['no_result']} | "
+            f"{c['within_10pct_of_told']} ({share:.0%}) | {c['median_ratio']:.3f} | "
+            f"{c['worst_ratio']:.3f} | {c['median_told_ratio']:.3f} |")
 
 
 def _beyond_model(r: dict) -> str:
@@ -89,6 +98,15 @@ def _beyond_model(r: dict) -> str:
 def _single_misses(single: list[dict]) -> list[str]:
     lines = []
     for r in single:
+        if r["ratio"] is None or r["told_ratio"] is None:
+            lines.append(f"- seed {r['seed']} ({r['kind']}): no result: {r['error']}. True mode "
+                         f"{r['mode_hz']:.1f} Hz / damping {r['damping']:.4f}; "
+                         f"{r['sample_rate_hz']:.0f} Hz DAQ, accelerometer "
+                         f"{r['accel_bandwidth_hz']:.0f} Hz order {r['accel_order']} with "
+                         f"{r['accel_noise_mg']:.1f} mg environmental noise, floor "
+                         f"{r['floor_um_s']:.0f} µm/s at {r['floor_hz']:.0f} Hz; identification: "
+                         f"{r['cause']}")
+            continue
         worse, far = r["ratio"] > 1.0, r["ratio"] > 1.1 * r["told_ratio"]
         if not (worse or far):
             continue
@@ -131,6 +149,10 @@ def _length_ratios(r: dict) -> str:
 def _machine_misses(six: list[dict]) -> list[str]:
     lines = []
     for r in six:
+        if r["position_ratio"] is None:
+            lines.append(f"- seed {r['seed']} ({r['kind']}, {r['sample_rate_hz']:.0f} Hz DAQ): "
+                         f"no result: {r['error']}")
+            continue
         checks = [(f"{axis} worse than the encoder", r[f"{axis}_ratio"] > 1.0)
                   for axis in ("position", "orientation")]
         checks += [(f"{axis} beyond 10 % of told",
@@ -160,6 +182,9 @@ def _fast_table(fast: list[dict]) -> list[str]:
              "id. / told | orientation id. / told | unflagged rows beyond 5σ | e/σ RMS (x y z "
              "rx ry rz) | flagged |", "|---|---|---:|---|---|---|---:|---|---:|"]
     for r in fast:
+        if "error" in r:
+            lines.append(f"| {r['seed']} | {r['path']} | no result: {r['error']} | | | | | | |")
+            continue
         speed = max(s["peak_speed_mm_s"] for s in r["struts"])
         z = " ".join(f"{v:.2f}" for v in r["z_rms"])
         lines.append(f"| {r['seed']} | {r['path']} | {speed:.0f} | {_struts_text(r)} | "
@@ -170,7 +195,8 @@ def _fast_table(fast: list[dict]) -> list[str]:
     return lines
 
 
-def _fast_summary(fast: list[dict]) -> str:
+def _fast_summary(runs: list[dict]) -> str:
+    fast = [r for r in runs if "error" not in r]
     errs = [abs(s["identified_hz"] / s["true_hz"] - 1) for r in fast for s in r["struts"]
             if s["identified"]]
     n_id = len(errs)
@@ -178,7 +204,8 @@ def _fast_summary(fast: list[dict]) -> str:
     worse = sum(r["position_ratio"] > 1.0 or r["orientation_ratio"] > 1.0 for r in fast)
     beyond = sum(r["beyond_5_sigma"] for r in fast)
     rows = sum(r["unflagged_rows"] for r in fast)
-    return (f"Modes: {n_id} of {6 * len(fast)} strut-runs identified, {within} of them within "
+    failed = f" ({len(runs) - len(fast)} runs gave no result)" if len(runs) > len(fast) else ""
+    return (f"Modes{failed}: {n_id} of {6 * len(fast)} strut-runs identified, {within} of them within "
             f"10 % of the truth (the others run the conservative model). Fused worse than the "
             f"encoder (position or orientation) on {worse} of {len(fast)} runs. Unflagged rows "
             f"beyond {SIGMAS:.0f}σ: {beyond} of {rows}.")
@@ -198,9 +225,9 @@ def _markdown(single: list[dict], six: list[dict], fast: list[dict], summary: di
              "(`bench_identification_safety`'s and `bench_identify`'s definitions: on a strut "
              "the identified model with the true mode and damping, on a machine "
              "`told_settings`).", "",
-             "| case | runs | worse than encoder (goal 0) | within 10 % of told (goal ≥ 90 %) "
-             "| median ratio | worst ratio | median told ratio |",
-             "|---|---:|---:|---:|---:|---:|---:|",
+             "| case | runs | worse than encoder (goal 0) | no result (the command exits with "
+             "an error) | within 10 % of told (goal ≥ 90 %) | median ratio | worst ratio | median "
+             "told ratio |", "|---|---:|---:|---:|---:|---:|---:|---:|",
              _goal_line("single strut", summary["single_strut"]),
              _goal_line("six struts, position", summary["six_position"]),
              _goal_line("six struts, orientation", summary["six_orientation"]),
@@ -223,12 +250,16 @@ def _markdown(single: list[dict], six: list[dict], fast: list[dict], summary: di
         lines.append(f"| {r['seed']} | {r['kind']} | {r['sample_rate_hz']:.0f} | "
                      f"{r['mode_hz']:.1f} | {r['damping']:.4f} | {got} | "
                      f"{r['peak_speed_mm_s']:.0f} | {r['floor_um_s']:.0f} | "
-                     f"{r['encoder_um']:.2f} | {r['ratio']:.3f} | {r['told_ratio']:.3f} |")
+                     f"{r['encoder_um']:.2f} | {_f(r['ratio'])} | {_f(r['told_ratio'])} |")
     lines += ["", "Six struts:", "",
               "| seed | kind | fs [Hz] | modes true→identified [Hz] | encoder [µm / µrad] | "
               "position id. / told | orientation id. / told | NEES |",
               "|---|---|---:|---|---|---|---|---:|"]
     for r in six:
+        if r["position_ratio"] is None:
+            lines.append(f"| {r['seed']} | {r['kind']} | {r['sample_rate_hz']:.0f} | no result "
+                         "| | | | |")
+            continue
         lines.append(f"| {r['seed']} | {r['kind']} | {r['sample_rate_hz']:.0f} | "
                      f"{_struts_text(r)} | {r['encoder_um']:.1f} / {r['encoder_urad']:.1f} | "
                      f"{r['position_ratio']:.3f} / {r['told_position_ratio']:.3f} | "
@@ -256,21 +287,21 @@ def main(argv: list[str] | None = None) -> int:
         for i, seed in enumerate(range(n_single)):
             single.append(single_strut(seed, config))
             r = single[-1]
-            _note(f"[single {i + 1}/{n_single}] seed {seed} {r['kind']}: ratio {r['ratio']:.3f}, "
-                  f"told {r['told_ratio']:.3f} ({time.perf_counter() - started:.0f} s)")
+            _note(f"[single {i + 1}/{n_single}] seed {seed} {r['kind']}: ratio {_f(r['ratio'])}, "
+                  f"told {_f(r['told_ratio'])} ({time.perf_counter() - started:.0f} s)")
         hexapod = Hexapod.default()
         solver = ForwardSolver.from_model(hexapod.model, home=hexapod.geometry.home_pose)
         for i, seed in enumerate(range(n_six)):
             six.append(six_struts(seed, hexapod, solver, settings))
             r = six[-1]
             _note(f"[six {i + 1}/{n_six}] seed {seed} {r['kind']} {r['sample_rate_hz']:.0f} Hz: "
-                  f"position {r['position_ratio']:.3f} (told {r['told_position_ratio']:.3f}), "
-                  f"orientation {r['orientation_ratio']:.3f} "
+                  f"position {_f(r['position_ratio'])} (told {_f(r['told_position_ratio'])}), "
+                  f"orientation {_f(r['orientation_ratio'])} "
                   f"({time.perf_counter() - started:.0f} s)")
         fast = fast_struts(fast_seeds, fast_paths, settings, progress=lambda r: _note(
-            f"[fast] seed {r['seed']} {r['path']}: position {r['position_ratio']:.3f}, "
-            f"orientation {r['orientation_ratio']:.3f}, beyond 5σ {r['beyond_5_sigma']} "
-            f"({time.perf_counter() - started:.0f} s)"))
+            f"[fast] seed {r['seed']} {r['path']}: " + (r["error"] if "error" in r else
+            f"position {r['position_ratio']:.3f}, orientation {r['orientation_ratio']:.3f}, "
+            f"beyond 5σ {r['beyond_5_sigma']}") + f" ({time.perf_counter() - started:.0f} s)"))
     seconds = time.perf_counter() - started
     summary = _summary(single, six)
     command = "python -m benchmarks.bench_widened_twins" + (f" --quick {args.quick}"
