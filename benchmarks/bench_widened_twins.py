@@ -18,6 +18,7 @@ within 10 % of told on ≥ 90 %; every miss listed with its cause.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 
@@ -25,7 +26,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from benchmarks._fast_struts import FAST_RANGES, PATH_NAMES, fast_struts
-from benchmarks._results import write_results
+from benchmarks._results import RESULTS, write_results
 from benchmarks._widened import SIGMAS, WIDE, single_strut, six_struts
 from hexapod import Hexapod
 from hexapod.config import load_config
@@ -85,14 +86,55 @@ def _goal_line(name: str, c: dict) -> str:
             f"{c['worst_ratio']:.3f} | {c['median_told_ratio']:.3f} |")
 
 
+def _single_category(r: dict) -> str | None:
+    """The likely cause of a single-strut miss (None: not a miss)."""
+    if r["ratio"] is None or r["told_ratio"] is None:
+        return "no result (the filter refused the recording)"
+    if not (r["ratio"] > 1.0 or r["ratio"] > 1.1 * r["told_ratio"]):
+        return None
+    if r["told_ratio"] > 1.0:
+        return "told also worse than the encoder (what no mode explains)"
+    if not r["identified"]:
+        return "mode not identified (conservative model)"
+    if abs(r["identified_hz"] / r["mode_hz"] - 1) > 0.1:
+        return "mode identified more than 10 % off"
+    return "mode within 10 %, damping or the rest of the model off"
+
+
+def _machine_category(r: dict) -> str | None:
+    """The likely cause of a six-strut miss (None: not a miss)."""
+    if r["position_ratio"] is None:
+        return "no result"
+    if not any(r[f"{a}_ratio"] > 1.0 or r[f"{a}_ratio"] > 1.1 * r[f"told_{a}_ratio"]
+               for a in ("position", "orientation")):
+        return None
+    if r["told_position_ratio"] > 1.0 or r["told_orientation_ratio"] > 1.0:
+        return "told also worse than the encoder (what no mode explains)"
+    if any(s["identified"] and abs(s["identified_hz"] / s["true_hz"] - 1) > 0.1
+           for s in r["struts"]):
+        return "a strut's mode identified more than 10 % off"
+    if any(not s["identified"] for s in r["struts"]):
+        return "a strut's mode not identified (conservative model)"
+    return "every mode within 10 %: damping or the rest of the model off"
+
+
+def _tally(rows: list[dict], category) -> list[str]:
+    counts: dict[str, int] = {}
+    for r in rows:
+        c = category(r)
+        if c is not None:
+            counts[c] = counts.get(c, 0) + 1
+    return [f"- {c}: {n}" for c, n in sorted(counts.items(), key=lambda kv: -kv[1])] or ["- none"]
+
+
 def _beyond_model(r: dict) -> str:
     """What no mode explains, when even the told filter loses to the encoder."""
     if r["told_ratio"] <= 1.0:
         return ""
     floor_um = r["floor_um_s"] / (2 * np.pi * r["floor_hz"])
-    return (f"; the told filter is worse than the encoder too: the floor's motion ({floor_um:.2f} "
-            f"µm rms, which the accelerometer reads and the laser does not) against an encoder "
-            f"error of {r['encoder_um']:.2f} µm")
+    return (f"; the told filter is worse than the encoder too (encoder error only "
+            f"{r['encoder_um']:.2f} µm; the floor's motion, which the accelerometer reads and the "
+            f"laser does not, {floor_um:.2f} µm rms)")
 
 
 def _single_misses(single: list[dict]) -> list[str]:
@@ -231,8 +273,13 @@ def _markdown(single: list[dict], six: list[dict], fast: list[dict], summary: di
              _goal_line("single strut", summary["single_strut"]),
              _goal_line("six struts, position", summary["six_position"]),
              _goal_line("six struts, orientation", summary["six_orientation"]),
-             "", "## Single-strut misses", "", *_single_misses(single),
-             "", "## Six-strut misses", "", *_machine_misses(six),
+             "", "## Single-strut misses", "",
+             "Likely causes (a miss is worse than the encoder or beyond 10 % of told; the "
+             "first cause that applies, in this order: no result, told also worse, mode not "
+             "identified, mode more than 10 % off, the rest):", "",
+             *_tally(single, _single_category), "", *_single_misses(single),
+             "", "## Six-strut misses", "", "Likely causes (position or orientation):", "",
+             *_tally(six, _machine_category), "", *_machine_misses(six),
              "", "## The fast-strut machine", "",
              "Base radius 1.0 m, platform 0.5 m (height, stroke, TCP offset 1.5× the "
              "default's), modes drawn in "
@@ -268,13 +315,28 @@ def _markdown(single: list[dict], six: list[dict], fast: list[dict], summary: di
     return "\n".join(lines)
 
 
+def _render() -> int:
+    """The markdown of ``widened_twins.json`` written again (same figures, no new run)."""
+    figures = json.loads((RESULTS / "widened_twins.json").read_text())["figures"]
+    markdown = _markdown(figures["single_strut"], figures["six_struts"], figures["fast_struts"],
+                         figures["summary"], "python -m benchmarks.bench_widened_twins",
+                         figures["seconds"])
+    (RESULTS / "widened_twins.md").write_text(markdown.rstrip() + "\n")
+    print(markdown)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--single", type=int, default=50, help="single-strut twins")
     parser.add_argument("--six", type=int, default=50, help="six-strut twins")
+    parser.add_argument("--render", action="store_true",
+                        help="rewrite the markdown from the figures of the last full run's JSON")
     parser.add_argument("--quick", type=int, default=None, metavar="N",
                         help="smoke test: N of each kind and one fast-machine run")
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    if args.render:
+        return _render()
     n_single, n_six = (args.quick, args.quick) if args.quick else (args.single, args.six)
     fast_seeds, fast_paths = (FAST_SEEDS[:1], PATH_NAMES[:1]) if args.quick else (FAST_SEEDS,
                                                                                    PATH_NAMES)
