@@ -40,6 +40,10 @@ class MoveSpec:
         Duration of each of the two moves [s].
     rest_before_s, rest_between_s, rest_after_s
         Rests [s]; the first one also serves to estimate the accelerometer bias.
+        ``rest_between_s`` also separates one out-and-back cycle from the next;
+        zero reverses without a rest.
+    cycles
+        Number of out-and-back cycles [-] (1: the paper's single run).
     """
 
     stroke_m: float = 0.3
@@ -47,16 +51,20 @@ class MoveSpec:
     rest_before_s: float = 1.0
     rest_between_s: float = 0.5
     rest_after_s: float = 1.0
+    cycles: int = 1
 
     def __post_init__(self) -> None:
         _check_positive("MoveSpec", ("stroke_m", "move_duration_s", "rest_before_s",
                                      "rest_between_s", "rest_after_s"), self,
                         allow_zero=("rest_between_s",))
+        if not isinstance(self.cycles, int) or not 1 <= self.cycles <= 100:
+            raise ConfigError(f"MoveSpec.cycles: {self.cycles!r}; expected an integer 1..100")
 
     @property
     def total_s(self) -> float:
         """Length of the whole record [s]."""
-        return (self.rest_before_s + 2 * self.move_duration_s + self.rest_between_s
+        cycle = 2 * self.move_duration_s + self.rest_between_s
+        return (self.rest_before_s + cycle + (self.cycles - 1) * (cycle + self.rest_between_s)
                 + self.rest_after_s)
 
 
@@ -83,6 +91,13 @@ class StrutBedSpec:
         Interferometer resolution and its ± scale uncertainty (1.1 ppm).
     encoder, accelerometer, move
         The sensors (engineer A's models) and the move.
+    floor_vibration_m_s2, floor_vibration_hz
+        Floor vibration along the strut axis: rms acceleration [m/s²] (0:
+        none) in a band around ``floor_vibration_hz`` [Hz]
+        (:mod:`hexapod.twin.floor`). It excites the mode and is read by the
+        accelerometer; the encoder and the laser stand on the same floor. On
+        the single-strut bed only: the six-strut twin's floor is
+        :class:`~hexapod.twin.hexapod_twin.HexapodTwinSpec`'s.
     """
 
     sample_rate_hz: float = 1000.0
@@ -100,14 +115,17 @@ class StrutBedSpec:
     encoder: EncoderSpec = field(default_factory=EncoderSpec.paper_bed)
     accelerometer: AccelerometerSpec = field(default_factory=AccelerometerSpec.kistler_8304b2)
     move: MoveSpec = field(default_factory=MoveSpec)
+    floor_vibration_m_s2: float = 0.0
+    floor_vibration_hz: float = 15.0
 
     def __post_init__(self) -> None:
         _check_positive("StrutBedSpec", (
             "sample_rate_hz", "servo_bandwidth_hz", "servo_damping", "backlash_m",
             "mode_frequency_hz", "mode_damping", "thermal_growth_m_per_k",
-            "temperature_rate_k_per_s", "laser_resolution_m", "laser_scale_ppm"), self,
+            "temperature_rate_k_per_s", "laser_resolution_m", "laser_scale_ppm",
+            "floor_vibration_m_s2", "floor_vibration_hz"), self,
             allow_zero=("backlash_m", "thermal_growth_m_per_k", "temperature_rate_k_per_s",
-                        "laser_scale_ppm"))
+                        "laser_scale_ppm", "floor_vibration_m_s2"))
         if not isinstance(self.oversample, int) or not 1 <= self.oversample <= 100:
             raise ConfigError(f"StrutBedSpec.oversample: {self.oversample!r}; expected 1..100")
         if self.mode_frequency_hz * 2.5 > self.sample_rate_hz * self.oversample:
