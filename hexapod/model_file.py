@@ -56,15 +56,27 @@ def write_model_file(path: str | os.PathLike[str], tables: Mapping[str, Mapping[
     """Write ``tables`` (over ``base``'s other sections) to ``path`` atomically; return it.
 
     Written by :func:`hexapod.io.safe_write.atomic_write`: a reader never sees
-    half a file, and an error or a signal leaves no temporary file.
+    half a file, and an error or a signal leaves no temporary file. A file that
+    grows in place (``path`` is ``base``: commissioning adds what it learnt to
+    the machine's file) keeps its previous text in :func:`backup_path`.
     """
     from hexapod.io.safe_write import atomic_write
 
     path = Path(path)
     text = model_file_text(tables, base=base, header=header)
+    if base is not None and path.exists() and path.resolve() == Path(base).resolve():
+        previous = path.read_bytes()
+        with atomic_write(backup_path(path), "wb") as stream:
+            stream.write(previous)
     with atomic_write(path, "w") as stream:
         stream.write(text)
     return path
 
 
-__all__ = ["model_file_text", "write_model_file"]
+def backup_path(path: str | os.PathLike[str]) -> Path:
+    """Where a model file updated in place keeps its previous version: ``<path>.bak``."""
+    path = Path(path)
+    return path.with_name(path.name + ".bak")
+
+
+__all__ = ["backup_path", "model_file_text", "write_model_file"]

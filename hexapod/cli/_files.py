@@ -16,6 +16,7 @@ from pathlib import Path
 __all__ = [
     "TOOLPATH_NAMES",
     "add_unit_options",
+    "check_model_output",
     "check_output_file",
     "check_output_folder",
     "command_line",
@@ -106,6 +107,24 @@ def check_output_file(
     for companion in extra:
         check_output(companion, inputs=inputs, option=f"{option} (writes {companion.name})")
     return target
+
+
+def check_model_output(out: Path, *, config: Path | None,
+                       inputs: Iterable[os.PathLike[str] | str | None] = ()) -> bool:
+    """Check the model file ``--out`` before computing; True when it is ``--config`` itself.
+
+    A machine's model file grows in place through commissioning (``identify``,
+    ``compensate``, ``calibrate`` add what they learn and keep the rest): ``--out``
+    may name the ``--config`` it extends (its previous text is kept as ``<out>.bak``),
+    never another input.
+    """
+    in_place = config is not None and Path(out).resolve() == Path(config).resolve()
+    check_output_file(out, inputs=[*inputs, None if in_place else config], suffixes=(".toml",))
+    if in_place:
+        from hexapod.model_file import backup_path
+
+        note(f"{out}: updated in place (the previous file kept as {backup_path(out).name})")
+    return in_place
 
 
 def check_output_folder(

@@ -35,7 +35,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Calibrate, write the files and print a short table."""
-    _files.check_output_file(args.out, inputs=(args.reference, args.config), suffixes=(".toml",))
+    _files.check_model_output(args.out, config=args.config, inputs=(args.reference,))
     if args.urdf is not None:
         _files.check_output_file(args.urdf, inputs=(args.reference, args.config, args.out),
                                  option="--urdf", suffixes=(".urdf",))

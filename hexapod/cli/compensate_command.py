@@ -33,7 +33,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Learn, print a table, write the model file."""
-    _files.check_output_file(args.out, inputs=(args.recording, args.config), suffixes=(".toml",))
+    _files.check_model_output(args.out, config=args.config, inputs=(args.recording,))
     from hexapod.compensation import learn_backlash, learn_compensation
     from hexapod.config import load_config
     from hexapod.errors import DataError

@@ -42,8 +42,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--no-coupling", action="store_true",
                         help="do not remove the pose-dependent gravity/centripetal terms")
     parser.add_argument("--model", type=Path, default=None,
-                        help="machine model file with the struts' identified models "
-                        "(`hexapod identify`); default: identify on the recording itself")
+                        help="the machine model file, holding the struts' identified models "
+                        "(`hexapod identify --out`): the whole machine comes from it (geometry, "
+                        "sensors, calibration, compensation), as with --config; give one of the "
+                        "two (both only if the same file); default: identify on the recording")
     parser.add_argument("--no-identify", action="store_true",
                         help="without a model, run the conservative one (about encoder-only, "
                         "rows flagged NO_MODEL) instead of identifying on the recording")

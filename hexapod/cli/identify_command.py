@@ -33,7 +33,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Identify, print the table, write the model file (and the report)."""
-    _files.check_output_file(args.out, inputs=(args.recording, args.config), suffixes=(".toml",))
+    _files.check_model_output(args.out, config=args.config, inputs=(args.recording,))
     if args.report is not None:
         _files.check_output_file(args.report, inputs=(args.recording, args.config, args.out),
                                  option="--report", suffixes=(".png",))

@@ -43,12 +43,7 @@ from hexapod.model import Hexapod
 from hexapod.pipeline.accuracy import Accuracy
 from hexapod.pipeline.estimator import PoseEstimator
 from hexapod.pipeline.evaluation import evaluate
-from hexapod.pipeline.identify import (
-    MachineIdentification,
-    identify_machine,
-    model_metadata,
-    settings_with_model,
-)
+from hexapod.pipeline.identify import MachineIdentification, identify_machine, model_metadata
 from hexapod.pipeline.prepass import prepass
 from hexapod.pipeline.results import write_trajectory, write_trajectory_chunks
 from hexapod.pipeline.settings import EstimatorSettings
@@ -82,7 +77,9 @@ class EstimateRequest:
         Units of the ``t`` and encoder columns (``"s"``, ``"ms"``, ``"us"``; ``"m"``, ``"mm"``,
         ``"um"``), converted to s and m on reading.
     model
-        A model file whose struts' models replace the configuration's (``--model``).
+        The machine model file, stating that it holds the struts' identified models
+        (``--model``, as ``hexapod identify`` writes it): the same file as ``config``, which it
+        replaces; a file without identified models is an error naming ``--config``.
     identify
         Without a model, identify the struts on the recording (False: the conservative model).
     ablation
@@ -146,6 +143,7 @@ class Machine:
         """
         from hexapod.config import Config, load_config
 
+        config = model_file_of(config, request.model)
         config = config if isinstance(config, Config) else load_config(config)
         hexapod = Hexapod.from_geometry(config.geometry) if hexapod is None else hexapod
         if solver is None:
@@ -157,20 +155,41 @@ class Machine:
         if request.accel_units is not None:
             changes["accel_units"] = request.accel_units
         settings = settings.with_changes(**changes) if changes else settings
-        if request.model is not None:
-            settings = settings_with_model(settings, request.model)
+        _check_identified(request, settings)
         return cls(hexapod, settings, EncoderCorrections.from_config(config), solver)
+
+
+def _check_identified(request: EstimateRequest, settings: EstimatorSettings) -> None:
+    if request.model is not None and not settings.identified:
+        raise ConfigError(f"--model {request.model}: its [estimator] model_source is "
+                          "'conservative': no identified strut model in it (write one with "
+                          "`hexapod identify REC --out FILE`, or give a file without them as "
+                          "--config)")
+
+
+def model_file_of(config: Config | str | os.PathLike[str] | None,
+                  model: str | os.PathLike[str] | None) -> Config | str | os.PathLike[str] | None:
+    """The one machine model file of ``--config`` and ``--model``: the whole machine (geometry,
+    sensors, encoder corrections, calibration, strut models) comes from it, so two different
+    files are an error rather than a mix of both."""
+    if model is None:
+        return config
+    if config is not None and (not isinstance(config, (str, os.PathLike))
+                               or Path(config).resolve() != Path(model).resolve()):
+        raise ConfigError(f"--model {model} and --config {config}: two model files; expected one "
+                          "(a model file is the whole machine: `hexapod identify --config "
+                          f"{config} --out FILE` writes one that holds both)")
+    return model
 
 
 def check_request(config: str | os.PathLike[str] | None, request: EstimateRequest) -> None:
     """Raise the error :meth:`Machine.load` would, without building the machine (cheap)."""
     from hexapod.config import load_config
 
-    settings = EstimatorSettings.from_config(load_config(config))
+    settings = EstimatorSettings.from_config(load_config(model_file_of(config, request.model)))
     if request.accel_units is not None:
         settings = settings.with_changes(accel_units=request.accel_units)
-    if request.model is not None:
-        settings_with_model(settings, request.model)
+    _check_identified(request, settings)
 
 
 @dataclass(frozen=True, eq=False)
@@ -323,6 +342,7 @@ __all__ = [
     "check_six_strut_units",
     "convert_units",
     "estimate_file",
+    "model_file_of",
     "prepare",
     "write_outcome_lines",
 ]

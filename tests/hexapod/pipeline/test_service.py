@@ -99,3 +99,51 @@ def test_a_recording_object_needs_no_file(short_run: TwinRun, tmp_path: Path) ->
 def test_a_bad_unit_names_the_field() -> None:
     with pytest.raises(Exception, match="time_units: 'min'"):
         EstimateRequest(time_units="min")
+
+
+def test_model_is_the_whole_machine_file_on_the_command_line_and_in_the_api(
+        referenced: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # A commissioned file: identified strut models and calibrated length offsets. `--model`
+    # once ran its strut models and silently dropped the rest of it.
+    import tomllib
+
+    import tomli_w
+
+    from hexapod.config import load_config
+    from hexapod.io import read_recording
+    from hexapod.model import Hexapod
+    from hexapod.pipeline import PoseEstimator
+
+    identified = tmp_path / "identified.toml"
+    assert main(["identify", str(referenced), "--out", str(identified)]) == 0
+    tables = tomllib.loads(identified.read_text())
+    tables["calibration"] = {"length_offsets_m": [2e-5, -1e-5, 0.0, 3e-5, 0.0, -2e-5]}
+    machine = tmp_path / "machine.toml"
+    machine.write_text(tomli_w.dumps(tables))
+    outs = {}
+    for name, option in (("model", "--model"), ("config", "--config")):
+        assert main(["estimate", str(referenced), "--out", str(tmp_path / f"{name}.csv"),
+                     option, str(machine)]) == 0
+        outs[name] = read_results(tmp_path / f"{name}.csv")
+    assert main(["estimate", str(referenced), "--out", str(tmp_path / "plain.csv"),
+                 "--model", str(identified)]) == 0
+    capsys.readouterr()
+    plain = read_results(tmp_path / "plain.csv")
+    np.testing.assert_array_equal(outs["model"].poses, outs["config"].poses)
+    assert np.abs(outs["model"].poses[:, :3] - plain.poses[:, :3]).max() > 5e-6  # offsets applied
+    config = load_config(machine)
+    api = PoseEstimator(Hexapod.from_geometry(config.geometry), config).run(
+        read_recording(referenced))
+    np.testing.assert_allclose(api.poses, outs["model"].poses, rtol=0, atol=1e-12)
+
+
+def test_two_different_model_files_are_refused(referenced: Path, tmp_path: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    a, b = tmp_path / "a.toml", tmp_path / "b.toml"
+    a.write_text("")
+    b.write_text("")
+    assert main(["estimate", str(referenced), "--out", str(tmp_path / "p.csv"),
+                 "--model", str(a), "--config", str(b)]) == 2
+    err = capsys.readouterr().err
+    assert "two model files" in err and "a.toml" in err and "b.toml" in err
+    assert not (tmp_path / "p.csv").exists()
