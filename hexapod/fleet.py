@@ -109,18 +109,18 @@ def _machine(config: str | None, request: EstimateRequest) -> Machine:
     changed on disk is read again)."""
     from hexapod.config import load_config
     from hexapod.model import Hexapod
-    from hexapod.pipeline.service import Machine
+    from hexapod.pipeline.service import Machine, model_file_of
 
-    stamp = None if config is None else os.stat(config).st_mtime_ns
+    path = model_file_of(config, request.model)  # --model and --config name one file
+    stamp = None if path is None else os.stat(path).st_mtime_ns
     key = (config, stamp, request)
     if not hasattr(_LOCAL, "services"):
         _LOCAL.services = {}
     cache: dict[Any, Machine] = _LOCAL.services
     if key not in cache:
-        model_file = load_config(config)
-        hexapod, solver = cached_machine(None if config is None
-                                         else Hexapod.from_geometry(model_file.geometry))
-        cache[key] = Machine.load(model_file, request, hexapod=hexapod, solver=solver)
+        geometry = load_config(path).geometry
+        hexapod, solver = cached_machine(None if path is None else Hexapod.from_geometry(geometry))
+        cache[key] = Machine.load(config, request, hexapod=hexapod, solver=solver)
     return cache[key]
 
 

@@ -62,3 +62,19 @@ def test_a_folder_refuses_a_missing_model_file_before_any_work(
     assert status == 2
     assert "m.toml" in capsys.readouterr().err
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+def test_a_folder_with_a_model_file_runs_its_struts_models(session_recording: Path, tmp_path: Path,
+                                                           capsys: pytest.CaptureFixture[str]) -> None:
+    machine = tmp_path / "machine.toml"
+    assert main(["identify", str(session_recording), "--out", str(machine)]) == 0
+    inputs = tmp_path / "runs"
+    inputs.mkdir()
+    shutil.copy(session_recording, inputs / "a.csv")
+    assert main(["estimate", str(inputs), "--out", str(tmp_path / "many"), "--processes", "1",
+                 "--model", str(machine)]) == 0
+    assert main(["estimate", str(session_recording), "--out", str(tmp_path / "one.csv"),
+                 "--model", str(machine)]) == 0
+    capsys.readouterr()
+    np.testing.assert_array_equal(read_results(tmp_path / "many" / "a.csv").poses,
+                                  read_results(tmp_path / "one.csv").poses)
