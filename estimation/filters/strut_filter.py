@@ -312,7 +312,22 @@ def fuse_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
                                          accelerometer) + np.where(np.isfinite(acc), 0.0, np.nan)
     spec = StrutModelSpec() if spec is None else spec
     model = strut_model(spec, dt)
-    bias0 = _first_rest_mean(t, enc, acc)
+    try:
+        bias0 = _first_rest_mean(t, enc, acc)
+    except DataError:
+        if accelerometer is None:
+            raise
+        # A recording without a usable first rest keeps its error; one whose accelerometer
+        # the detectors left out over the whole first rest cannot be zeroed: the accelerometer
+        # is left out of the run (flagged missing) and the strut follows its encoder.
+        _first_rest_mean(t, enc, np.asarray(accel_m_s2, dtype=float))
+        flags[np.isfinite(acc)] |= FLAGS["accel_missing"]
+        acc, bias0 = np.full_like(acc, np.nan), 0.0
+        # Nothing checks a mode then: its deflection would be the model's word alone, so the
+        # strut runs rigid (its mode above what the sample rate resolves).
+        spec = replace(spec, mode_frequency_hz=max(spec.mode_frequency_hz, 0.45 / dt),
+                       mode_damping=max(spec.mode_damping, 0.7))
+        model = strut_model(spec, dt)
     x0 = np.zeros(model.dim_x)
     names = model.state_names
     x0[names.index("x_m")], x0[names.index("b_a")] = enc[0], bias0

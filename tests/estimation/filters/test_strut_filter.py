@@ -154,3 +154,14 @@ def test_a_motor_model_too_smooth_for_the_move_does_not_gate_the_encoder(
     assert fused.n_gated == 0
     assert np.std(fused.position - bed["truth"]) < np.std(bed["encoder"] - bed["truth"])
 
+
+
+def test_an_accelerometer_faulty_from_the_start_leaves_the_strut_on_its_encoder(
+        bed: dict[str, np.ndarray]) -> None:
+    # Stuck over the whole run: it cannot be zeroed in the first rest, so it is left out, and
+    # a wrong mode (15 Hz for 27) cannot add a deflection nothing checks.
+    stuck = np.full_like(bed["accel"], round(float(bed["accel"][0]), 6))
+    fused = fuse_strut(bed["t"], bed["encoder"], stuck, spec=StrutModelSpec(mode_frequency_hz=15.0),
+                       accelerometer=AccelerometerSpec.kistler_8304b2())
+    assert (fused.flags & FLAGS["accel_stuck"]).all()
+    assert np.std(fused.position - bed["truth"]) <= np.std(bed["encoder"] - bed["truth"])
