@@ -139,6 +139,8 @@ class PoseEstimator:
         self.settings: EstimatorSettings = settings
         #: The identification the estimator runs on (None: given as settings, or none).
         self.identification: MachineIdentification | None = None
+        #: The identification the last :meth:`run` ran on (found on its recording, or given).
+        self.last_identification: MachineIdentification | None = None
         self._warned = False
         self.set_dt(dt)
         if model is not None:
@@ -351,14 +353,18 @@ class PoseEstimator:
             identify: bool | None = None) -> EstimatedTrajectory:
         """Estimate every sample of ``recording`` (causal; RTS-smoothed with ``smooth``).
 
-        The nominal period becomes the recording's median step and the state
-        is reset first. ``identify`` (default: when no model was given)
-        identifies each strut's model on the recording itself first
-        (:attr:`identification` holds what was found). With ``progress`` a
-        tqdm bar is shown.
+        The pass runs on a working copy of this estimator (:meth:`_for_run`), with
+        the recording's median step as its period and a fresh state: this
+        estimator's settings, period and streaming state are left as they were, so
+        two runs of two recordings are two independent estimates. ``identify``
+        (default: when no model was given) identifies each strut's model on the
+        recording itself first; :attr:`last_identification` holds the model the
+        run ran on. With ``progress`` a tqdm bar is shown.
         """
-        causal, smoothed = run_recording(self, recording, smooth=smooth, progress=progress,
+        work = self._for_run()
+        causal, smoothed = run_recording(work, recording, smooth=smooth, progress=progress,
                                          identify=identify)
+        self.last_identification = work.identification
         return smoothed if smoothed is not None else causal
 
     def run_chunks(self, recording: Recording, chunk: int = 65536, *, progress: bool = False,
@@ -372,8 +378,23 @@ class PoseEstimator:
         time (:func:`hexapod.pipeline.results.write_trajectory_chunks`). ``before``: the
         recording's pre-pass when the caller has it (:func:`hexapod.pipeline.prepass.prepass`).
         """
-        return run_recording_chunks(self, recording, chunk, progress=progress, identify=identify,
-                                    before=before)
+        work = self._for_run()
+
+        def pieces() -> Iterator[EstimatedTrajectory]:
+            for piece in run_recording_chunks(work, recording, chunk, progress=progress,
+                                              identify=identify, before=before):
+                self.last_identification = work.identification
+                yield piece
+
+        return pieces()
+
+    def _for_run(self) -> PoseEstimator:
+        """A working copy for one batch pass, which sets its model and period and resets its
+        state: the machine, solver, settings and corrections shared, nothing of this one changed."""
+        work = PoseEstimator(self.hexapod, self.settings, solver=self.solver,
+                             compiled_step=self.compiled_step, corrections=self.corrections)
+        work.identification = self.identification
+        return work
 
 
 __all__ = ["PoseEstimator"]

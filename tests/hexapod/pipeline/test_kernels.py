@@ -181,6 +181,8 @@ def test_no_compiler_falls_back_to_numpy(monkeypatch: pytest.MonkeyPatch, hexapo
     rec = short_run.recording.slice(0, 50)
     est = PoseEstimator(hexapod, told, solver=solver)
     out = est.run(rec)
+    for k in range(3):  # the stream falls back too (run() works on a copy of the estimator)
+        est.step(rec.t[k], rec.encoders[k], rec.accels[k])
     assert est._kernel is False
     expected = PoseEstimator(hexapod, told, solver=solver, compiled_step=False).run(rec)
     np.testing.assert_array_equal(out.poses, expected.poses)

@@ -147,3 +147,23 @@ def test_two_different_model_files_are_refused(referenced: Path, tmp_path: Path,
     err = capsys.readouterr().err
     assert "two model files" in err and "a.toml" in err and "b.toml" in err
     assert not (tmp_path / "p.csv").exists()
+
+
+def test_run_leaves_the_estimator_as_it_found_it(short_run: TwinRun) -> None:
+    # Two runs of two recordings are two independent estimates: the first run's identified
+    # model once stayed in the estimator, and the second recording was never identified.
+    from hexapod.model import Hexapod
+    from hexapod.pipeline import PoseEstimator
+
+    hexapod = Hexapod.default()
+    rec = short_run.recording
+    first, second = rec.slice(0, 1300), rec.slice(1300, len(rec))
+    est = PoseEstimator(hexapod)
+    settings, dt = est.settings, est.dt
+    est.run(first)
+    found_first = est.last_identification
+    again = est.run(second)
+    assert est.settings is settings and est.dt == dt and not est.state.started
+    assert est.last_identification is not found_first
+    fresh = PoseEstimator(hexapod).run(second)
+    np.testing.assert_array_equal(again.poses, fresh.poses)
