@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 from estimation.errors import ConfigError
 from estimation.sensors.validation import as_finite
 
-__all__ = ["EncoderCompensation", "periodic_basis", "play_operator"]
+__all__ = ["EncoderCompensation", "periodic_basis", "periodic_correction", "play_operator"]
 
 
 def play_operator(encoder_m: ArrayLike, width_m: float, *, initial_direction: int | None = None
@@ -73,6 +73,17 @@ def periodic_basis(encoder_m: NDArray[np.float64], lead_m: float, harmonics: int
     k = np.arange(1, harmonics + 1)
     angle = 2.0 * np.pi * encoder_m[..., None] * k / lead_m
     return np.concatenate([np.sin(angle), np.cos(angle)], axis=-1)
+
+
+def periodic_correction(encoder_m: ArrayLike, lead_m: float, coefficients: ArrayLike
+                        ) -> NDArray[np.float64]:
+    """Lead error nut - encoder ``(..., N)`` [m] of the periodic coefficients ``(2K,)`` [m]
+    (``sin`` then ``cos`` of harmonics ``1..K``, :func:`periodic_basis`) at readings ``(..., N)``."""
+    x = np.asarray(encoder_m, dtype=float)
+    c = np.asarray(coefficients, dtype=float)
+    if c.size == 0:
+        return np.zeros_like(x)
+    return periodic_basis(x, lead_m, c.size // 2) @ c
 
 
 def _floats(name: str, values: Any) -> tuple[float, ...]:

@@ -4,7 +4,8 @@ Frequency response and mode peak (:mod:`.frequency`), the steady-state
 innovation likelihood (:mod:`.likelihood`), its maximisation over the
 :class:`~estimation.filters.StrutModelSpec` parameters (:mod:`.fit`), the
 accelerometer's bias and scale factor (:mod:`.accel_terms`), the driver
-with its excitation test (:mod:`.identify`), the result and its machine-file
+with its excitation test (:mod:`.identify`), the screw's periodic lead error seen by the
+accelerometer (:mod:`.lead_error`), the result and its machine-file
 table (:mod:`.result`), and the report (:mod:`.report`)::
 
     from estimation.identification import identify_strut
@@ -22,6 +23,7 @@ from estimation.identification.frequency import (
     transmissibility,
 )
 from estimation.identification.identify import conservative_spec, identify_strut, unidentified
+from estimation.identification.lead_error import LeadErrorFit, fit_lead_error
 from estimation.identification.likelihood import (
     Innovations,
     innovation_log_likelihood,
@@ -35,11 +37,13 @@ __all__ = [
     "FitResult",
     "FrequencyResponse",
     "Innovations",
+    "LeadErrorFit",
     "ModeGuess",
     "ParameterEstimate",
     "StrutIdentification",
     "conservative_spec",
     "encoder_acceleration",
+    "fit_lead_error",
     "fit_spec",
     "format_identification",
     "identify_strut",

@@ -30,6 +30,7 @@ from estimation.identification.frequency import (
     sensor_response,
     transmissibility,
 )
+from estimation.identification.lead_error import LeadErrorFit, fit_lead_error
 from estimation.identification.likelihood import innovation_log_likelihood, steady_innovations
 from estimation.identification.mode_selection import (
     CONTRADICTION,
@@ -160,7 +161,8 @@ def _add_unfitted(spec: StrutModelSpec, params: dict[str, ParameterEstimate]) ->
 
 
 def _not_identified(reason: str, spec: StrutModelSpec, extra: dict[str, ParameterEstimate],
-                    frf: FrequencyResponse, dt: float, n: int, nis: float) -> StrutIdentification:
+                    frf: FrequencyResponse, dt: float, n: int, nis: float,
+                    lead: LeadErrorFit | None = None) -> StrutIdentification:
     params = {k: ParameterEstimate(float(getattr(spec, k)), np.inf, False, reason)
               for k in FITTED}
     params["r_encoder"] = extra.pop("r_encoder")
@@ -169,9 +171,10 @@ def _not_identified(reason: str, spec: StrutModelSpec, extra: dict[str, Paramete
     params.update(extra)
     _add_unfitted(spec, params)
     message = (f"not identified: {reason}; running the conservative model (rigid strut, "
-               "accelerometer de-weighted), which follows the encoder")
+               "accelerometer de-weighted), which follows the encoder" + _lead_note(lead))
     return StrutIdentification(spec=spec, parameters=params, excited=False, message=message,
-                               frf=frf, nis_before=nis, nis_after=nis, dt=dt, n_samples=n)
+                               frf=frf, nis_before=nis, nis_after=nis, dt=dt, n_samples=n,
+                               lead=lead)
 
 
 def unidentified(reason: str, *, r_encoder: float, dt: float, n_samples: int
@@ -194,6 +197,7 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
                    accel_bandwidth_order: int = 2,
                    known: StrutModelSpec | None = None,
                    mode_range_hz: tuple[float, float] = DEFAULT_MODE_RANGE_HZ,
+                   screw_lead_m: float | None = None,
                    ) -> StrutIdentification:
     """Identify one strut's :class:`StrutModelSpec` from a recording.
 
@@ -227,6 +231,13 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
         ``(low, high)`` where this strut's mode may physically be [Hz] (the
         model file's ``mode_range_hz``); a mode outside it, or at its edge, is
         not identified.
+    screw_lead_m
+        The screw's lead [m] (the model file's ``screw_lead_m``): its periodic
+        lead error, which at speed ``v`` shakes the strut at ``v/lead`` Hz where
+        the encoder cannot see it, is learnt first
+        (:func:`~estimation.identification.lead_error.fit_lead_error`, checked on
+        held-out data) and reported (:attr:`StrutIdentification.lead`); the
+        model is identified as without it. None: not looked for.
 
     The likelihood fit's mode is accepted only when it explains the measured
     frequency response of each half of the recording clearly better than a
@@ -263,6 +274,14 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
                                             else "given")}
     conservative = conservative_spec(r_encoder=r_enc, r_accel=r_acc)
     before = conservative if prior is None else replace(prior, r_encoder=r_enc)
+    lead = None
+    if screw_lead_m is not None:
+        lead = fit_lead_error(enc, acc - bias.value, dt, screw_lead_m=screw_lead_m,
+                              mode_range_hz=mode_range_hz, accel_bandwidth_hz=accel_bandwidth_hz,
+                              accel_bandwidth_order=accel_bandwidth_order)
+        # Reported, not yet used: correcting the encoder by it (or the accelerometer by its
+        # share) changed the fitted motor and mode models for the worse on half of the
+        # randomised struts it helped on (docs/identification.md, "Lead error").
     z, moving = _motion_window(enc, acc - bias.value, ~rests.mask, round(WINDOW_PAD_S / dt))
     skip = min(50, z.shape[0] // 10)
     acc_enc = encoder_acceleration(enc, dt)
@@ -276,7 +295,7 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
         frf = FrequencyResponse(freq, H, coh, transmissibility(freq, conservative.mode_frequency_hz,
                                                                 conservative.mode_damping))
         return _not_identified(f"no motion (travel {travel * 1e6:.3g} um)", conservative, extra,
-                               frf, dt, n, nis_before)
+                               frf, dt, n, nis_before, lead)
     n_clipped = clipped_samples(acc)
     if n_clipped:
         extra["scale_factor"] = ParameterEstimate(1.0, np.inf, False, "accelerometer saturated")
@@ -284,7 +303,7 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
                                                                 conservative.mode_damping))
         return _not_identified(f"accelerometer saturated ({n_clipped} samples held at "
                                f"{np.min(acc):.4g} or {np.max(acc):.4g} m/s²)", conservative,
-                               extra, frf, dt, n, nis_before)
+                               extra, frf, dt, n, nis_before, lead)
     bounds = parameter_bounds(dt)
     guess = mode_guess(freq, H, coh, band_hz=(5.0, bounds["mode_frequency_hz"][1]))
     start = replace(before, r_accel=r_acc, r_encoder=r_enc) if prior is not None else replace(
@@ -304,7 +323,7 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
         extra["scale_factor"] = ParameterEstimate(1.0, np.inf, False, "mode not identified")
         frf = FrequencyResponse(freq, H, coh, transmissibility(freq, conservative.mode_frequency_hz,
                                                                 conservative.mode_damping))
-        return _not_identified(reason, conservative, extra, frf, dt, n, nis_before)
+        return _not_identified(reason, conservative, extra, frf, dt, n, nis_before, lead)
 
     if not range_hz[0] < range_hz[1]:
         return fail(f"mode range [{range_hz[0]:.3g}, {range_hz[1]:.3g}] Hz is empty at this "
@@ -353,7 +372,7 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
         reason = (f"mode not excited (likelihood gain {gain / max(moving.sum(), 1):.3g} nats per "
                   f"moving sample, frequency rel. std {f_rel:.2g}, best {spec.mode_frequency_hz:.3g}"
                   " Hz)")
-        return _not_identified(reason, conservative, extra, frf, dt, n, nis_before)
+        return _not_identified(reason, conservative, extra, frf, dt, n, nis_before, lead)
     params: dict[str, ParameterEstimate] = {}
     for k in FITTED:
         value = float(getattr(spec, k))
@@ -386,10 +405,21 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
     zeta = params["mode_damping"]
     message = (f"mode {p.value:.4g} Hz +- {p.std:.2g}, damping {zeta.value:.3g} +- {zeta.std:.2g}"
                f" from {n * dt:.3g} s; accel NIS in motion {nis_before:.3g} -> {nis_after:.3g}"
-               f"; FRF coherence at the peak {guess.coherence:.2f}")
+               f"; FRF coherence at the peak {guess.coherence:.2f}" + _lead_note(lead))
     return StrutIdentification(spec=spec, parameters=params, excited=True, message=message,
                                frf=frf, nis_before=nis_before, nis_after=nis_after, dt=dt,
-                               n_samples=n)
+                               n_samples=n, lead=lead)
+
+
+def _lead_note(lead: LeadErrorFit | None) -> str:
+    """What the message says of the lead error ("" when its screw's lead was not given)."""
+    if lead is None:
+        return ""
+    if not lead.accepted:
+        return f"; no lead error learnt ({lead.reason})"
+    amps = ", ".join(f"{a * 1e6:.2g}" for a in lead.amplitudes_m)
+    return (f"; lead error {amps} um (harmonics 1..{lead.amplitudes_m.size}) seen on held-out "
+            "data (reported, not applied)")
 
 
 def _motion_window(enc: np.ndarray, acc: np.ndarray, moving: np.ndarray, pad: int

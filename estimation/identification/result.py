@@ -17,6 +17,7 @@ import numpy as np
 from estimation.errors import ConfigError
 from estimation.filters.models import StrutModelSpec
 from estimation.identification.frequency import FrequencyResponse
+from estimation.identification.lead_error import LeadErrorFit
 
 __all__ = ["ParameterEstimate", "StrutIdentification"]
 
@@ -84,6 +85,10 @@ class StrutIdentification:
         Samples of the recording.
     source
         Where the recording came from (a file name), if the caller says.
+    lead
+        The screw's periodic lead error learnt from the accelerometer
+        (:class:`~estimation.identification.lead_error.LeadErrorFit`), or None when
+        the screw's lead was not given (reported; the model above does not use it).
     """
 
     spec: StrutModelSpec
@@ -96,6 +101,7 @@ class StrutIdentification:
     dt: float
     n_samples: int
     source: str = field(default="")
+    lead: LeadErrorFit | None = field(default=None)
 
     def to_dict(self, *, include_frf: bool = True) -> dict[str, Any]:
         """Plain TOML types for one ``[identification.strutN]`` table.
@@ -112,6 +118,12 @@ class StrutIdentification:
                      else float(getattr(self.spec, f.name)) for f in fields(self.spec)},
             "parameters": {k: v.to_dict() for k, v in self.parameters.items()},
         }
+        if self.lead is not None:
+            out["lead_error"] = {"accepted": bool(self.lead.accepted),
+                                 "coefficients_m": _floats(np.asarray(self.lead.coefficients_m)),
+                                 "screw_lead_m": float(self.lead.screw_lead_m),
+                                 "held_out_gain": _floats(np.asarray(self.lead.held_out_gain)),
+                                 "reason": self.lead.reason}
         if include_frf:
             out["frf"] = {"freq_hz": _floats(frf.freq_hz),
                           "measured_re": _floats(frf.measured.real),

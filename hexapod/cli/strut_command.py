@@ -101,7 +101,8 @@ def identify_recording(recording: StrutRecording, config: Config) -> StrutIdenti
                                   r_encoder=r_encoder, accel_bandwidth_hz=sensor.bandwidth_hz,
                                   accel_bandwidth_order=min(sensor.bandwidth_order, 4),
                                   known=config.strut_bed.model,
-                                  mode_range_hz=_mode_range(config))
+                                  mode_range_hz=_mode_range(config),
+                                  screw_lead_m=config.encoder.screw_lead_m)
     except DataError as exc:
         dt = float(recording.t[1] - recording.t[0]) if recording.t.size > 1 else 1e-3
         return unidentified(str(exc), r_encoder=r_encoder, dt=dt, n_samples=recording.t.size)
