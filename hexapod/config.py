@@ -22,6 +22,8 @@ paper's sensors)::
                                # gate_probability, bias_std_m_s2, accel_units
     [twin]                     # the digital twin's own "true" StrutBedSpec scalar fields
     [twin.move]                # MoveSpec fields
+    [channels]                 # which channel of a DAQ file is which recording column:
+                               # enc1 = "Strut1/Position" (hexapod.io.channels)
 
 Unknown keys and bad values raise :class:`~hexapod.errors.ConfigError`
 naming the key (``strut_bed.q_jerk``). The estimator runs on exactly what the
@@ -49,6 +51,7 @@ from hexapod.edge_rules import ACCEL_UNITS
 from hexapod.errors import ConfigError, HexapodError
 from hexapod.estimator_table import estimator_values
 from hexapod.geometry import HexapodGeometry
+from hexapod.io.channels import check_channel_map
 from hexapod.strut_bed_spec import MoveSpec, StrutBedSpec
 
 if sys.version_info >= (3, 11):
@@ -62,7 +65,8 @@ DEFAULT_CONFIG = Path(__file__).with_name("data") / "default.toml"
 N_STRUTS = 6
 #: Sections of a model file.
 SECTIONS: tuple[str, ...] = ("geometry", "actuators", "sensors", "estimator", "identification",
-                             "compensation", "calibration", "strut_bed", "twin", "budget")
+                             "compensation", "calibration", "strut_bed", "twin", "budget",
+                             "channels")
 
 
 @dataclass(frozen=True)
@@ -123,6 +127,9 @@ class Config:
     identification: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
     compensation: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
     calibration: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+    #: ``[channels]``: recording column -> channel name of a DAQ file (checked keys:
+    #: ``t, enc1..6, acc1..6, temp1..6, ref_x..ref_qw``), read by ``hexapod.io.read_recording``.
+    channels: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
 
     @property
     def accelerometer(self) -> AccelerometerSpec:
@@ -212,8 +219,9 @@ def _config_from(data: Mapping[str, Any]) -> Config:
     raw = {name: _frozen_table(_table(data, name, name))
            for name in ("estimator", "budget", "identification", "compensation", "calibration",
                         "actuators")}
+    channels = MappingProxyType(check_channel_map(_table(data, "channels", "channels")))
     config = Config(geometry=geometry, accelerometers=accels, encoders=encoders,
-                    strut_bed=filter_config, twin=bed, **raw)
+                    strut_bed=filter_config, twin=bed, channels=channels, **raw)
     # Checked now, so a bad key is reported when the file is read, not mid-run.
     estimator_values(config.estimator, accels, encoders)
     check_correction_tables(config.actuators, config.compensation, config.calibration)

@@ -46,8 +46,11 @@ if TYPE_CHECKING:
     from hexapod.pipeline.service import EstimateRequest, Machine
     from kinematics.forward import ForwardSolver
 
-#: Suffixes of the recordings picked up from a directory.
-RECORDING_SUFFIXES = (".csv", ".npz")
+#: Suffixes of the recordings picked up from a directory (``hexapod.io.RECORDING_SUFFIXES``,
+#: which a test holds equal: the DAQ formats too).
+RECORDING_SUFFIXES = (".csv", ".npz", ".parquet", ".tdms", ".mf4", ".mdf", ".h5", ".hdf5")
+#: Suffixes a result may be written with.
+RESULT_SUFFIXES = (".csv", ".npz", ".parquet")
 
 #: Thread-pool sizes given to spawned workers unless the user set them: one BLAS/OpenMP
 #: thread per worker, as Dask's nanny does, since the workers already fill the cores.
@@ -268,7 +271,8 @@ def estimate_many(
     Parameters
     ----------
     paths
-        A directory (its ``.csv``/``.npz`` files), a glob pattern, or a list of files.
+        A directory (its recording files, :data:`RECORDING_SUFFIXES`), a glob pattern, or a
+        list of files.
     out_dir
         Output folder (created); the result of ``name.ext`` is ``name`` + ``suffix``.
     job
@@ -280,7 +284,7 @@ def estimate_many(
     progress
         Show a tqdm bar over the files and print each failure as it happens.
     suffix
-        ``".csv"`` or ``".npz"``.
+        ``".csv"``, ``".npz"`` or ``".parquet"`` (the chunked format for long runs).
 
     Returns
     -------
@@ -298,8 +302,8 @@ def estimate_many(
     from tqdm import tqdm
 
     files = resolve_recordings(paths)
-    if suffix not in RECORDING_SUFFIXES:
-        raise ConfigError(f"suffix: {suffix!r}; expected one of {RECORDING_SUFFIXES}")
+    if suffix not in RESULT_SUFFIXES:
+        raise ConfigError(f"suffix: {suffix!r}; expected one of {RESULT_SUFFIXES}")
     if processes is not None and processes < 1:
         raise ConfigError(f"processes: {processes}; expected >= 1 (1: serial)")
     stems = [p.stem for p in files]
@@ -357,6 +361,7 @@ def estimate_many(
 
 __all__ = [
     "RECORDING_SUFFIXES",
+    "RESULT_SUFFIXES",
     "WORKER_ENVIRONMENT",
     "FileOutcome",
     "FleetReport",

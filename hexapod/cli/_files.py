@@ -14,6 +14,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 __all__ = [
+    "RECORDING_SUFFIXES",
     "TOOLPATH_NAMES",
     "add_unit_options",
     "check_model_output",
@@ -32,6 +33,9 @@ TOOLPATH_NAMES: tuple[str, ...] = ("circle", "helix", "moves", "sweep")
 #: ``TIME_UNITS``, which a test holds equal), spelt out for the same reason.
 LENGTH_UNITS: tuple[str, ...] = ("m", "mm", "um")
 TIME_UNITS: tuple[str, ...] = ("s", "ms", "us")
+#: The suffixes of a recording (``hexapod.io.RECORDING_SUFFIXES``, which a test holds equal).
+RECORDING_SUFFIXES: tuple[str, ...] = (".csv", ".npz", ".parquet", ".tdms", ".mf4", ".mdf", ".h5",
+                                       ".hdf5")
 
 
 def nonnegative_int(text: str) -> int:
@@ -86,7 +90,7 @@ def check_output_file(
     *,
     inputs: Iterable[os.PathLike[str] | str | None] = (),
     option: str = "--out",
-    suffixes: tuple[str, ...] | None = (".csv", ".npz"),
+    suffixes: tuple[str, ...] | None = (".csv", ".npz", ".parquet"),
     companions: Iterable[Path] = (),
 ) -> Path:
     """Check before computing that ``path`` (its JSON sidecar and ``companions``) may be written.

@@ -44,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
     if not 0 <= args.harmonics <= 8:
         raise DataError(f"--harmonics: {args.harmonics}; expected 0..8")
     config = load_config(args.config)
-    recording = read_recording(args.recording)
+    recording = read_recording(args.recording, channels=config.channels)
     leads = [e.screw_lead_m for e in config.encoders]
     if args.no_reference:
         compensations = learn_backlash(recording, screw_lead_m=leads)

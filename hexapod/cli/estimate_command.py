@@ -20,16 +20,23 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="estimate TCP poses from a recording (and print the accuracy table)",
         description="Fuse each strut's encoder and accelerometer, solve the forward "
         "kinematics and write t, x..qw, sx..srz, l1..l6, flags and the 21 covariance terms "
-        "c_x_x..c_rz_rz (metadata, with the identified model, in <out>.json). Without an "
+        "c_x_x..c_rz_rz (metadata, with the identified model, in <out>.json, or inside a "
+        ".parquet or .npz). Without an "
         "identified model (--model, or one in --config) each strut's model is first identified "
         "on the recording itself and printed. Where the recording has a reference pose, print "
         "TCP errors for encoder-only FK and the fused estimate (with --ablation also without "
         "the gravity/centripetal coupling) and the NEES.",
     )
     parser.add_argument("recording", type=Path,
-                        help="recording (.csv or .npz), or a folder or glob of them (then --out "
-                        "is a folder, one result per recording)")
-    parser.add_argument("--out", type=Path, required=True, help="result file (or folder) to write")
+                        help="recording (.csv, .npz, .parquet, .tdms, .mf4/.mdf, .h5/.hdf5), or a "
+                        "folder or glob of them (then --out is a folder, one result per recording)")
+    parser.add_argument("--out", type=Path, required=True,
+                        help="result file (.csv, .npz, or .parquet: written in row groups, for "
+                        "long runs), or folder, to write")
+    parser.add_argument("--channels", type=_channel_map, default=None, metavar="MAP",
+                        help="which channel of the file is which column, over the model file's "
+                        "[channels]: enc1=Strut1/Position,acc1=Strut1/Accel,... (columns t, "
+                        "enc1..6, acc1..6, temp1..6, ref_x..ref_qw)")
     parser.add_argument("--smooth", action="store_true",
                         help="write the smoothed (offline) estimate instead of the causal one")
     parser.add_argument("--config", type=Path, default=None,
@@ -68,7 +75,19 @@ def request_of(args: argparse.Namespace) -> EstimateRequest:
                            accel_units=args.accel_units, time_units=args.time_units,
                            length_units=args.length_units,
                            model=None if args.model is None else str(args.model),
-                           identify=not args.no_identify, ablation=args.ablation)
+                           identify=not args.no_identify, ablation=args.ablation,
+                           channels=args.channels or {})
+
+
+def _channel_map(text: str) -> dict[str, str]:
+    """argparse type of ``--channels``: COLUMN=CHANNEL pairs, checked."""
+    from hexapod.errors import HexapodError
+    from hexapod.io.channels import parse_channel_map
+
+    try:
+        return parse_channel_map(text)
+    except HexapodError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _many(args: argparse.Namespace, request: EstimateRequest) -> int:
@@ -102,7 +121,8 @@ def _is_many(path: Path) -> bool:
     """A folder (not one named like a recording file) or a glob pattern: many recordings."""
     import glob
 
-    return (path.is_dir() and path.suffix.lower() not in (".csv", ".npz")) or glob.has_magic(str(path))
+    return ((path.is_dir() and path.suffix.lower() not in _files.RECORDING_SUFFIXES)
+            or glob.has_magic(str(path)))
 
 
 def run(args: argparse.Namespace) -> int:

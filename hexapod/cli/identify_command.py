@@ -46,11 +46,14 @@ def run(args: argparse.Namespace) -> int:
     from hexapod.pipeline.settings import EstimatorSettings
 
     config = load_config(args.config)
-    recording = EncoderCorrections.from_config(config).apply(read_recording(args.recording))
-    hexapod = Hexapod.from_geometry(config.geometry)
     settings = EstimatorSettings.from_config(config)
     if args.accel_units is not None:
         settings = settings.with_changes(accel_units=args.accel_units)
+    # A DAQ file's channels through the model file's [channels], its stated units to SI.
+    recording = read_recording(args.recording, channels=config.channels,
+                               accel_units=settings.accel_units)
+    recording = EncoderCorrections.from_config(config).apply(recording)
+    hexapod = Hexapod.from_geometry(config.geometry)
     identification = identify_machine(hexapod, recording, settings, progress=True)
     print(identification.table())
     path = write_model_file(args.out, identification.model_tables(), base=args.config,

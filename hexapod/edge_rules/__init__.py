@@ -11,12 +11,15 @@ the batch pass (:mod:`hexapod.pipeline.edge`) and the streaming
 - :mod:`~hexapod.edge_rules.units`: length units, the accelerometer's unit by
   its rest level, the strut lengths' unit by the stroke, and the conversion of
   accelerometer readings to m/s² (saturation judged on it).
+- :mod:`~hexapod.edge_rules.stated_units`: the units a DAQ file states for its
+  channels, converted by the same tables.
 
 The table of all their numbers is in ``docs/pipeline.md`` ("Edge rules").
 """
 
 from __future__ import annotations
 
+from hexapod.edge_rules.stated_units import column_kind, stated_unit_scale, unit_name
 from hexapod.edge_rules.time_base import (
     DT_RESOLUTION,
     MAX_RATE_HZ,
@@ -71,10 +74,13 @@ __all__ = [
     "check_time_unit",
     "check_units",
     "classify_steps",
+    "column_kind",
     "gravity_along_struts",
     "length_factor",
     "rest_rows",
     "saturation_limits",
+    "stated_unit_scale",
     "step_key",
+    "unit_name",
     "volts_converter",
 ]

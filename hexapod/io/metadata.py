@@ -6,7 +6,10 @@ beside the data:
 
 - a CSV ``poses.csv`` gets a JSON sidecar ``poses.csv.json``;
 - an ``.npz`` archive carries the same JSON as a string entry named
-  :data:`NPZ_METADATA_KEY` (``"__metadata__"``), which the table reader skips.
+  :data:`NPZ_METADATA_KEY` (``"__metadata__"``), which the table reader skips;
+- a ``.parquet`` file carries it in its key-value metadata under
+  :data:`PARQUET_METADATA_KEY` (``"hexapod-pose"``), and each field's unit in
+  the field's own metadata.
 
 The JSON object has these keys (all always present)::
 
@@ -38,6 +41,7 @@ from estimation.errors import DataError
 __all__ = [
     "FORMAT_VERSION",
     "NPZ_METADATA_KEY",
+    "PARQUET_METADATA_KEY",
     "make_metadata",
     "metadata_json",
     "read_metadata",
@@ -46,6 +50,7 @@ __all__ = [
 
 FORMAT_VERSION = 2
 NPZ_METADATA_KEY = "__metadata__"
+PARQUET_METADATA_KEY = "hexapod-pose"
 PACKAGE = "hexapod-pose"
 
 
@@ -141,8 +146,8 @@ def metadata_json(metadata: Mapping[str, Any]) -> str:
 def read_metadata(path: str | os.PathLike[str]) -> dict[str, Any] | None:
     """The metadata of a table written by this project, or ``None`` if it has none.
 
-    Reads ``<path>.json`` beside a CSV, or the ``__metadata__`` entry of an
-    ``.npz``.
+    Reads ``<path>.json`` beside a CSV, the ``__metadata__`` entry of an
+    ``.npz``, or the ``hexapod-pose`` key-value metadata of a ``.parquet``.
 
     Raises
     ------
@@ -150,7 +155,14 @@ def read_metadata(path: str | os.PathLike[str]) -> dict[str, Any] | None:
         The sidecar or entry exists but is not a JSON object.
     """
     path = Path(path)
-    if path.suffix.lower() == ".npz":
+    if path.suffix.lower() == ".parquet":
+        from hexapod.io.parquet_reader import parquet_metadata_text
+
+        text = parquet_metadata_text(path, PARQUET_METADATA_KEY)
+        if text is None:
+            return None
+        where = f"{path} key-value metadata {PARQUET_METADATA_KEY!r}"
+    elif path.suffix.lower() == ".npz":
         import numpy as np
 
         try:

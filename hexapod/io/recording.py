@@ -1,5 +1,9 @@
 """The six-strut recording of the data contract, read, checked and written.
 
+Read from CSV or ``.npz`` with the column names below, or from a DAQ format
+(Parquet, TDMS, MDF4, HDF5: :mod:`hexapod.io.formats`) through a channel map,
+each channel's stated unit converted to SI on reading.
+
 Columns (one row per sample): ``t`` [s], ``enc1..enc6`` [m, strut length from
 the encoder], ``acc1..acc6`` [accelerometer output along each strut axis, in
 the unit the sensor configuration names: m/s² by default], optionally
@@ -31,17 +35,16 @@ import numpy as np
 
 from estimation.errors import DataError
 from hexapod.edge_rules.time_base import TimeRules, check_time
+from hexapod.io.columns import (
+    ACCEL_COLUMNS,
+    ENCODER_COLUMNS,
+    REFERENCE_COLUMNS,
+    REQUIRED_COLUMNS,
+    TEMPERATURE_COLUMNS,
+)
+from hexapod.io.formats import read_channel_columns
 from hexapod.io.metadata import make_metadata
 from hexapod.io.tables import read_table, write_table_atomic
-
-ENCODER_COLUMNS: tuple[str, ...] = tuple(f"enc{i}" for i in range(1, 7))
-ACCEL_COLUMNS: tuple[str, ...] = tuple(f"acc{i}" for i in range(1, 7))
-TEMPERATURE_COLUMNS: tuple[str, ...] = tuple(f"temp{i}" for i in range(1, 7))
-REFERENCE_COLUMNS: tuple[str, ...] = tuple(
-    f"ref_{name}" for name in ("x", "y", "z", "qx", "qy", "qz", "qw")
-)
-REQUIRED_COLUMNS: tuple[str, ...] = ("t", *ENCODER_COLUMNS, *ACCEL_COLUMNS)
-
 
 
 @dataclass(frozen=True, eq=False)
@@ -67,6 +70,9 @@ class Recording:
     notes
         What the reader accepted but the user should know (gaps in the time
         base), one line each.
+    stated_units
+        Column -> the unit its file stated for it (a DAQ format's channel
+        metadata), already converted on reading; empty for CSV and ``.npz``.
     """
 
     t: np.ndarray
@@ -76,6 +82,7 @@ class Recording:
     reference: np.ndarray | None = None
     source: str = "<memory>"
     notes: tuple[str, ...] = field(default=(), compare=False)
+    stated_units: Mapping[str, str] = field(default_factory=dict, compare=False)
 
     def __post_init__(self) -> None:
         n = np.shape(self.t)[0] if np.ndim(self.t) == 1 else -1
@@ -120,6 +127,7 @@ class Recording:
             reference=None if self.reference is None else self.reference[pick],
             source=self.source,
             notes=self.notes,
+            stated_units=self.stated_units,
         )
 
     def to_columns(self) -> dict[str, np.ndarray]:
@@ -158,12 +166,14 @@ def _floats(value: Any, name: str, source: str) -> np.ndarray:
                         f"expected an (N,) array of numbers") from None
 
 
-def _check_finite(table: dict[str, np.ndarray], names: list[str], source: str) -> None:
+def _check_finite(table: dict[str, np.ndarray], names: list[str], source: str,
+                  labels: Mapping[str, str]) -> None:
     for name in names:
         bad = np.flatnonzero(~np.isfinite(table[name]))
         if bad.size:
+            channel = f" (channel {labels[name]!r})" if labels.get(name, name) != name else ""
             raise DataError(
-                f"{source}: row {bad[0] + 1}, column {name!r}: {table[name][bad[0]]} sample; "
+                f"{source}: row {bad[0] + 1}, column {name!r}{channel}: {table[name][bad[0]]} sample; "
                 f"expected a finite number ({bad.size} such row(s) in this column)"
             )
 
@@ -173,13 +183,17 @@ def recording_from_columns(
     source: str = "<memory>",
     *,
     rules: TimeRules | None = None,
+    labels: Mapping[str, str] | None = None,
+    stated_units: Mapping[str, str] | None = None,
 ) -> Recording:
     """Build and check a :class:`Recording` from named ``(N,)`` columns.
 
     Extra columns are ignored. The time base is judged by
     :func:`hexapod.edge_rules.check_time` with ``rules`` (default: the shipped
     model file's, as the estimator judges it); irregular steps and gaps are
-    accepted and described in ``Recording.notes``.
+    accepted and described in ``Recording.notes``. ``labels``: column -> the
+    file's channel it came from, named in the messages; ``stated_units``: as
+    :attr:`Recording.stated_units`.
     """
     if not isinstance(table, Mapping):
         raise DataError(f"{source}: table is a {type(table).__name__}; expected a mapping "
@@ -196,7 +210,7 @@ def recording_from_columns(
     used = [*REQUIRED_COLUMNS]
     used += list(TEMPERATURE_COLUMNS) if temperatures is not None else []
     used += list(REFERENCE_COLUMNS) if reference is not None else []
-    _check_finite(table, used, source)
+    _check_finite(table, used, source, labels or {})
     t = np.asarray(table["t"], dtype=float)
     time_base = check_time(t, source, rules=rules)
     if reference is not None:
@@ -215,6 +229,7 @@ def recording_from_columns(
         reference=reference,
         source=source,
         notes=time_base.notes(source),
+        stated_units=dict(stated_units or {}),
     )
 
 
@@ -222,23 +237,51 @@ def read_recording(
     path: str | os.PathLike[str],
     *,
     rules: TimeRules | None = None,
+    channels: Mapping[str, str] | None = None,
+    accel_units: str = "m/s2",
 ) -> Recording:
-    """Read and check a six-strut recording (``.csv`` or ``.npz``).
+    """Read and check a six-strut recording: CSV, ``.npz``, Parquet, TDMS, MDF4 or HDF5.
 
-    ``rules``: the time rules of the model file the recording will be
-    estimated with (default: the shipped file's); see
-    :func:`recording_from_columns`.
+    The reader is chosen by the suffix (:data:`hexapod.io.formats.READERS`:
+    ``.csv``, ``.npz``, ``.parquet``, ``.tdms``, ``.mf4``/``.mdf``,
+    ``.h5``/``.hdf5``); the DAQ formats' libraries are optional extras.
+
+    Parameters
+    ----------
+    path
+        The recording file.
+    rules
+        The time rules of the model file the recording will be estimated
+        with (default: the shipped file's); see :func:`recording_from_columns`.
+    channels
+        Recording column -> the file's channel name (``{"enc1":
+        "Strut1/Position"}``, :mod:`hexapod.io.channels`); a column not in it
+        is the channel of its own name.
+    accel_units
+        The unit the estimator reads ``acc1..acc6`` in (``m/s2``, ``g``,
+        ``V``): a channel whose file states its unit is converted to it, as
+        ``t`` to s, lengths to m and temperatures to °C
+        (:func:`hexapod.edge_rules.stated_unit_scale`); channels without a
+        stated unit are read as they are.
 
     Raises
     ------
     DataError
-        Naming the file, the 1-based data row and the column: an unreadable
-        cell, a missing column, NaN/inf, a non-increasing time or duplicated
-        row (see :func:`hexapod.edge_rules.check_time`), a bad reference
-        quaternion.
+        Naming the file, the 1-based data row, the column and its channel:
+        an unreadable cell, a missing column or channel, a channel of
+        another length, a unit of the wrong kind or unknown, NaN/inf, a
+        non-increasing time or duplicated row (see
+        :func:`hexapod.edge_rules.check_time`), a bad reference quaternion.
+    ConfigError
+        The format's library is not installed (naming its extra).
     """
-    table = read_table(path)
-    return recording_from_columns(table, Path(path).name, rules=rules)
+    is_path = isinstance(path, (str, os.PathLike))
+    if not is_path or (Path(path).suffix.lower() in (".csv", ".npz") and not channels):
+        table = read_table(path)
+        return recording_from_columns(table, Path(path).name, rules=rules)
+    columns, stated, labels = read_channel_columns(path, channels, accel_units=accel_units)
+    return recording_from_columns(columns, Path(path).name, rules=rules, labels=labels,
+                                  stated_units=stated)
 
 
 def recording_units(accel_unit: str = "m/s2") -> dict[str, tuple[str, str]]:

@@ -1,4 +1,4 @@
-"""Column tables on disk: CSV with a header row, or ``.npz`` with the same names.
+"""Column tables on disk: CSV with a header row, or ``.npz`` or ``.parquet`` with the same names.
 
 Every file the project reads or writes (recordings, results) is a table of
 named float columns of equal length.
@@ -15,7 +15,8 @@ lines, so ``csv.DictReader``, ``numpy.genfromtxt(names=True, delimiter=",")``,
 ``numpy.loadtxt(skiprows=1)``, pandas and spreadsheets read it with their
 defaults; what describes the table (units, command line, version, flags) goes
 to a JSON sidecar ``<file>.json`` (see :mod:`hexapod.io.metadata`), or into the
-``.npz`` itself. Writes are atomic (:func:`hexapod.io.safe_write.atomic_write`).
+``.npz`` or ``.parquet`` itself (Parquet needs pyarrow, the ``parquet`` extra).
+Writes are atomic (:func:`hexapod.io.safe_write.atomic_write`).
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ from hexapod.io.safe_write import atomic_write
 __all__ = ["DELIMITERS", "SUFFIXES", "read_table", "write_table_atomic"]
 
 #: File suffixes :func:`read_table` and :func:`write_table_atomic` understand.
-SUFFIXES: tuple[str, ...] = (".csv", ".npz")
+SUFFIXES: tuple[str, ...] = (".csv", ".npz", ".parquet")
 #: Delimiters a CSV may use, detected from its header row.
 DELIMITERS: tuple[str, ...] = (",", ";", "\t")
 _DELIMITER_NAMES = {",": "comma", ";": "semicolon", "\t": "tab"}
@@ -182,8 +183,8 @@ def read_table(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
     path
         A ``.csv`` file (one header row of names, then one row of numbers per
         sample; ``,`` ``;`` or tab delimited; a UTF-8 BOM, quoted names and
-        ``#`` comment lines are accepted) or an ``.npz`` archive of 1-D arrays
-        with the same names.
+        ``#`` comment lines are accepted), an ``.npz`` archive of 1-D arrays
+        with the same names, or a ``.parquet`` file of numeric columns.
 
     Returns
     -------
@@ -207,6 +208,10 @@ def read_table(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
         raise DataError(f"{path}: is a folder; expected a {suffix} file")
     if not path.is_file():
         raise DataError(f"{path}: no such file")
+    if suffix == ".parquet":
+        from hexapod.io.parquet_reader import read_parquet_table
+
+        return read_parquet_table(path)
     return _read_csv(path) if suffix == ".csv" else _read_npz(path)
 
 
@@ -246,13 +251,14 @@ def write_table_atomic(
     Parameters
     ----------
     path
-        Target ``.csv`` or ``.npz`` file; its folder must exist.
+        Target ``.csv``, ``.npz`` or ``.parquet`` file; its folder must exist.
     columns
         Column name -> ``(N,)`` array, all the same length; order is kept.
     metadata
         From :func:`hexapod.io.metadata.make_metadata`; ``None`` writes a
         minimal one (column names, no units). A CSV's goes to the sidecar
-        ``<path>.json``, an ``.npz``'s into its ``__metadata__`` entry.
+        ``<path>.json``, an ``.npz``'s into its ``__metadata__`` entry, a
+        ``.parquet``'s into its key-value metadata (one row group).
 
     Returns
     -------
@@ -283,6 +289,11 @@ def write_table_atomic(
             np.savetxt(handle, np.column_stack(list(arrays.values())), delimiter=",", fmt="%.17g")
         with atomic_write(sidecar_path(path), "w") as handle:
             handle.write(text)
+    elif suffix == ".parquet":
+        from hexapod.io.parquet_writer import ParquetTableWriter
+
+        with ParquetTableWriter(path, list(arrays), metadata) as writer:
+            writer.write(arrays)
     else:
         with atomic_write(path, "wb") as handle:
             np.savez(handle, **arrays, **{NPZ_METADATA_KEY: np.array(text)})

@@ -183,8 +183,10 @@ def write_trajectory_chunks(path: str | os.PathLike[str], chunks: Iterable[Estim
     """:func:`write_trajectory` of the concatenated ``chunks``, holding one chunk at a time.
 
     A ``.csv`` is written block by block (:class:`hexapod.io.table_writer.CsvTableWriter`,
-    the same bytes as the whole-table writer, all or nothing); an ``.npz`` cannot be
-    appended to, so its chunks are joined and written at the end.
+    the same bytes as the whole-table writer, all or nothing), a ``.parquet`` one row
+    group per chunk (:class:`hexapod.io.parquet_writer.ParquetTableWriter`, the metadata
+    in the file); an ``.npz`` cannot be appended to, so its chunks are joined and
+    written at the end.
     """
     from hexapod.io.results import (
         COVARIANCE_COLUMNS,
@@ -206,7 +208,8 @@ def write_trajectory_chunks(path: str | os.PathLike[str], chunks: Iterable[Estim
             counts[name] = counts.get(name, 0) + n
         return chunk
 
-    if Path(path).suffix.lower() != ".csv":
+    suffix = Path(path).suffix.lower()
+    if suffix not in (".csv", ".parquet"):
         pieces = [counted(chunk) for chunk in chunks]
         joined = EstimatedTrajectory(*(np.concatenate([getattr(p, name) for p in pieces])
                                        for name in ("t", "poses", "covariances",
@@ -220,6 +223,16 @@ def write_trajectory_chunks(path: str | os.PathLike[str], chunks: Iterable[Estim
     units = result_units()
     metadata = make_metadata("results", {name: units[name] for name in names}, command=command,
                              flags=flag_legend(), extra=extra)
+    if suffix == ".parquet":
+        from hexapod.io.parquet_writer import ParquetTableWriter
+
+        # Binary columns need no formatting: each chunk is a row group, written as it comes.
+        with ParquetTableWriter(path, names, metadata) as parquet:
+            for chunk in chunks:
+                counted(chunk)
+                parquet.write(result_columns(chunk.t, chunk.poses, None, chunk.lengths,
+                                             chunk.flags, chunk.covariances))
+        return WrittenTrajectory(Path(path), rows, flagged, counts)
     from concurrent.futures import ThreadPoolExecutor
 
     # Text formatting is the long part of a long run's output: one chunk is written

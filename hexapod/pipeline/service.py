@@ -2,8 +2,9 @@
 
 :func:`estimate_file` is the whole of it, in order, each step once:
 
-1. read the recording (:func:`hexapod.io.read_recording`) and convert its units of
-   time and length (:func:`convert_units`);
+1. read the recording (:func:`hexapod.io.read_recording`: CSV, npz or a DAQ format,
+   through the model file's ``[channels]`` and the request's channel map) and convert
+   its units of time and length (:func:`convert_units`);
 2. the model file's encoder corrections (compensation, offsets), then the unit
    checks of the six struts against the machine (:func:`check_six_strut_units`);
 3. the pre-pass (coupling-free accelerations, sensor faults), once;
@@ -23,7 +24,7 @@ folder or fleet worker.
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -38,7 +39,7 @@ from hexapod.edge_rules import (
     check_time_unit,
 )
 from hexapod.encoder_corrections import EncoderCorrections
-from hexapod.io import Recording, read_recording
+from hexapod.io import ENCODER_COLUMNS, Recording, check_channel_map, read_recording
 from hexapod.model import Hexapod
 from hexapod.pipeline.accuracy import Accuracy
 from hexapod.pipeline.estimator import PoseEstimator
@@ -86,6 +87,9 @@ class EstimateRequest:
         With a reference, also estimate without the coupling for the accuracy table.
     progress
         Show progress bars (None: for recordings over :data:`PROGRESS_MIN_SAMPLES` samples).
+    channels
+        Recording column -> channel name of the file (``--channels``), over the model file's
+        ``[channels]``; a mapping, kept as sorted ``(column, channel)`` pairs.
     """
 
     smooth: bool = False
@@ -97,8 +101,13 @@ class EstimateRequest:
     identify: bool = True
     ablation: bool = False
     progress: bool | None = None
+    channels: tuple[tuple[str, str], ...] | Mapping[str, str] = ()
 
     def __post_init__(self) -> None:
+        # Pairs, not a dict: the request stays hashable and pickles to a fleet's workers.
+        pairs = dict(self.channels)
+        object.__setattr__(self, "channels",
+                           tuple(sorted(check_channel_map(pairs, "--channels").items())))
         for name, allowed in (("time_units", TIME_UNITS), ("length_units", RECORDING_LENGTH_UNITS)):
             if getattr(self, name) not in allowed:
                 raise ConfigError(f"{name}: {getattr(self, name)!r}; expected one of "
@@ -125,12 +134,16 @@ class Machine:
         The model file's encoder corrections, applied to each recording at the edge.
     solver
         The machine's FK solver, shared by the pre-pass, identification and every pass.
+    channels
+        The model file's ``[channels]`` with the request's map over it: the file's channel
+        of each recording column.
     """
 
     hexapod: Hexapod
     settings: EstimatorSettings
     corrections: EncoderCorrections
     solver: ForwardSolver
+    channels: Mapping[str, str] = field(default_factory=dict)
 
     @classmethod
     def load(cls, config: Config | str | os.PathLike[str] | None = None,
@@ -156,7 +169,8 @@ class Machine:
             changes["accel_units"] = request.accel_units
         settings = settings.with_changes(**changes) if changes else settings
         _check_identified(request, settings)
-        return cls(hexapod, settings, EncoderCorrections.from_config(config), solver)
+        channels = {**config.channels, **dict(request.channels)}
+        return cls(hexapod, settings, EncoderCorrections.from_config(config), solver, channels)
 
 
 def _check_identified(request: EstimateRequest, settings: EstimatorSettings) -> None:
@@ -226,9 +240,25 @@ class EstimateOutcome:
 def convert_units(recording: Recording, *, time_units: str = "s", length_units: str = "m",
                   settings: EstimatorSettings | None = None) -> Recording:
     """``recording`` with ``t`` and the encoders converted to s and m (unchanged if already);
-    its notes worded again by the time rules of ``settings`` (default: the shipped ones)."""
-    from hexapod.edge_rules import LENGTH_UNITS
+    its notes worded again by the time rules of ``settings`` (default: the shipped ones).
 
+    Columns whose file stated their unit (:attr:`Recording.stated_units`) were converted on
+    reading: the option must then be left at s/m or name the same unit, else a ConfigError.
+    """
+    from hexapod.edge_rules import LENGTH_UNITS, unit_name
+
+    stated = recording.stated_units
+    for option, value, columns in (("--time-units", time_units, ("t",)),
+                                   ("--length-units", length_units, ENCODER_COLUMNS)):
+        column = next((c for c in columns if c in stated), None)
+        if column is None:
+            continue
+        if value not in ("s", "m", unit_name(stated[column])):
+            raise ConfigError(f"{option} {value}: {recording.source} states {column} in "
+                              f"{stated[column]!r} (converted on reading); expected {option} "
+                              f"left out")
+    time_units = "s" if "t" in stated else time_units
+    length_units = "m" if "enc1" in stated else length_units
     if time_units == "s" and length_units == "m":
         return recording
     t = recording.t * TIME_UNITS[time_units]
@@ -238,7 +268,8 @@ def convert_units(recording: Recording, *, time_units: str = "s", length_units: 
     notes = check_time(t, recording.source, rules=rules).notes(recording.source)
     return Recording(t=t, encoders=recording.encoders * LENGTH_UNITS[length_units],
                      accels=recording.accels, temperatures=recording.temperatures,
-                     reference=recording.reference, source=recording.source, notes=notes)
+                     reference=recording.reference, source=recording.source, notes=notes,
+                     stated_units=recording.stated_units)
 
 
 def check_six_strut_units(recording: Recording, machine: Machine) -> None:
@@ -261,7 +292,9 @@ def prepare(recording: Recording | str | os.PathLike[str], machine: Machine,
     """
     if not isinstance(recording, Recording):
         # Read by the time rules the estimator will run with: a file it accepts is read.
-        recording = read_recording(recording, rules=machine.settings.time_rules)
+        recording = read_recording(recording, rules=machine.settings.time_rules,
+                                   channels=machine.channels,
+                                   accel_units=machine.settings.accel_units)
     recording = convert_units(recording, time_units=request.time_units,
                               length_units=request.length_units, settings=machine.settings)
     if machine.corrections.active:

@@ -105,9 +105,8 @@ def test_model_is_the_whole_machine_file_on_the_command_line_and_in_the_api(
         referenced: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     # A commissioned file: identified strut models and calibrated length offsets. `--model`
     # once ran its strut models and silently dropped the rest of it.
-    import tomllib
-
     import tomli_w
+    import tomllib
 
     from hexapod.config import load_config
     from hexapod.io import read_recording
