@@ -117,8 +117,12 @@ def main(argv: list[str]) -> int:
         "| format | estimate identical to CSV's (every number) | write [s] | file [MB] | read [s] |",
         "|---|---|---:|---:|---:|",
         *(f"| {fmt} | {'yes' if same[f'{fmt}_identical'] else '**no**'} | "  # type: ignore[index]
-          f"{read[f'{fmt}_write_s']:.1f} | {read[f'{fmt}_mb']:.0f} | "  # type: ignore[index]
+          f"{read[f'{fmt}_write_s']:.2f} | {read[f'{fmt}_mb']:.0f} | "  # type: ignore[index]
           f"{read[f'{fmt}_read_s']:.2f} |" for fmt in FORMATS),  # type: ignore[index]
+        "",
+        "Parquet's file is small here because the looped recording repeats itself (its dictionary "
+        "encoding finds the repeats); a real hour of noisy channels compresses far less. Read "
+        "times include the checks of `read_recording` (time base, NaN).",
     ]
     if not args.quick:
         write_results("formats", figures, "\n".join(md))

@@ -92,7 +92,7 @@ def write_daq(path: Path, columns: Mapping[str, np.ndarray], fmt: str, *,
                            metadata=None if stated[c] is None else {"unit": stated[c]})
                   for c in data]
         table = pa.Table.from_arrays([pa.array(v) for v in data.values()], schema=pa.schema(fields))
-        pq.write_table(table, path, row_group_size=1000)
+        pq.write_table(table, path, row_group_size=65536)  # as hexapod.io writes it
     else:
         raise ValueError(fmt)
     if not time_channel:

@@ -112,3 +112,16 @@ def test_a_stated_unit_and_another_length_units_option_are_refused(
                                           r"on reading\); expected --length-units left out"):
         estimate_file(path, tmp_path / "p.csv", Machine.load(
             None, request, hexapod=machine.hexapod, solver=machine.solver), request)
+
+
+def test_a_units_option_that_names_the_stated_unit_is_not_applied_twice(short_run: TwinRun) -> None:
+    from hexapod.pipeline.service import convert_units
+
+    rec = short_run.recording
+    stated = Recording(t=rec.t, encoders=rec.encoders, accels=rec.accels, source="daq.tdms",
+                       stated_units={"t": "ms", **{f"enc{i}": "mm" for i in range(1, 7)}})
+    same = convert_units(stated, time_units="ms", length_units="mm")
+    np.testing.assert_array_equal(same.t, rec.t)
+    np.testing.assert_array_equal(same.encoders, rec.encoders)
+    with pytest.raises(ConfigError, match=r"--time-units us: daq.tdms states t in 'ms'"):
+        convert_units(stated, time_units="us")
