@@ -274,3 +274,38 @@ def test_results_as_parquet_have_the_csv_columns_and_the_metadata_inside(tmp_pat
     assert schema.names == list(read_metadata(tmp_path / "p.csv")["columns"])
     assert schema.field("srx").metadata[b"unit"] == b"rad"
     assert not (tmp_path / "p.parquet.json").exists()
+
+
+def test_a_csv_with_its_own_column_names_reads_through_the_map(columns, tmp_path: Path) -> None:
+    from hexapod.io import write_table_atomic
+
+    renamed = {f"Ch_{name}": values for name, values in columns.items()}
+    path = write_table_atomic(tmp_path / "daq.csv", renamed)
+    rec = read_recording(path, channels={name: f"Ch_{name}" for name in columns})
+    _same(rec, read_recording(_csv(tmp_path, columns)))
+    assert rec.stated_units == {}
+
+
+def test_an_mdf_name_in_two_channel_groups_is_named(columns, tmp_path: Path) -> None:
+    from asammdf import MDF, Signal
+
+    path = tmp_path / "twice.mf4"
+    mdf = MDF(version="4.10")
+    mdf.append([Signal(columns[c], columns["t"], name=c) for c in columns if c != "t"])
+    mdf.append([Signal(columns["enc1"], columns["t"], name="enc1")])
+    mdf.save(path, overwrite=True)
+    mdf.close()
+    with pytest.raises(DataError, match=r"channel 'enc1' is in channel groups \[0, 1\]; expected "
+                                        r"one channel of that name"):
+        read_recording(path)
+
+
+def test_writing_parquet_without_pyarrow_names_the_extra(tmp_path: Path,
+                                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "pyarrow.parquet", None)
+    n = 3
+    with pytest.raises(ConfigError, match=r"pip install hexapod-pose\[parquet\]$"):
+        write_results(tmp_path / "p.parquet", np.arange(n) * 1e-3,
+                      np.tile([0, 0, 0, 0, 0, 0, 1.0], (n, 1)), np.zeros((n, 6)),
+                      np.full((n, 6), 0.7), np.zeros(n))
+    assert not list(tmp_path.iterdir())
