@@ -1,15 +1,15 @@
 """Which reader reads a recording file: by its suffix, each DAQ format under the same rules.
 
-=================  =====================  ==========================================
-suffix             format (library)       channel names, units, time base
-=================  =====================  ==========================================
-``.csv``           CSV                    header names; no units; ``t`` a column
-``.npz``           numpy archive          array names; no units; ``t`` an array
-``.parquet``       Parquet (pyarrow)      column names; field metadata ``unit``
-``.tdms``          TDMS (npTDMS)          ``Group/Channel``; ``unit_string``; waveform
-``.mf4``, ``.mdf`` ASAM MDF (asammdf)     channel names; channel unit; group master
-``.h5``, ``.hdf5`` HDF5 (h5py)            dataset paths; attribute ``units``/``unit``
-=================  =====================  ==========================================
+======================  ======================  ==========================================
+suffix                  format (library)        channel names; units; time base
+======================  ======================  ==========================================
+``.csv``                CSV                     header names; no units; ``t`` a column
+``.npz``                numpy archive           array names; no units; ``t`` an array
+``.parquet``            Parquet (pyarrow)       column names; field metadata ``unit``
+``.tdms``               TDMS (npTDMS)           ``Group/Channel``; ``unit_string``; waveform
+``.mf4``, ``.mdf``      ASAM MDF (asammdf)      channel names; channel unit; group master
+``.h5``, ``.hdf5``      HDF5 (h5py)             dataset paths; attribute ``units``/``unit``
+======================  ======================  ==========================================
 
 :func:`read_channel_columns` reads any of them through a channel map into the
 recording's columns (:func:`hexapod.io.channels.columns_from_channels`).
