@@ -19,6 +19,9 @@ decision is causal and :class:`~estimation.faults.FaultMonitor` repeats it):
   encoder, against ``-sign_gain`` and ``1 ± scale_tolerance``.
 * ``ENCODER_JUMP``: ``|Δ²x|`` above what the accelerometer's range allows
   in one step squared plus ``jump_counts`` counts.
+* ``ENCODER_SLIP``, ``ENCODER_STUCK``, ``ENCODER_NOISE``, ``ENCODER_LAG`` and
+  ``ACCEL_DELAY``: the encoder against the accelerometer
+  (:mod:`estimation.faults.encoder_tests`).
 
 The window tests decide at every ``n_decide``-th sample (``decide_every_s``),
 the per-sample tests at every sample.
@@ -41,6 +44,13 @@ from numpy.typing import ArrayLike
 from scipy import signal
 
 from estimation.errors import DataError
+from estimation.faults.encoder_tests import (
+    ENCODER_WINDOW_KINDS,
+    acc_change,
+    decide_encoder,
+    slip_mask,
+    third_difference,
+)
 from estimation.faults.spec import FaultReport, FaultSpec, FaultThresholds, SensorFault, fault_thresholds
 from estimation.sensors.accelerometer import AccelerometerSpec
 from estimation.sensors.encoder import EncoderSpec
@@ -50,7 +60,7 @@ __all__ = ["detect_faults"]
 
 #: Tests decided on windows, in the order of the decision arrays.
 WINDOW_KINDS = (SensorFault.ACCEL_STUCK, SensorFault.ACCEL_NOISE, SensorFault.ACCEL_SIGN_FLIP,
-                SensorFault.ACCEL_SCALE)
+                SensorFault.ACCEL_SCALE, *ENCODER_WINDOW_KINDS)
 _CHUNK = 512
 
 
@@ -89,14 +99,14 @@ def _noise_ratio(acc: np.ndarray, psd: np.ndarray, dt: float) -> np.ndarray:
 
 
 def decide(thr: FaultThresholds, acc: np.ndarray, drop: np.ndarray, a_lp: np.ndarray,
-           e_lp: np.ndarray) -> np.ndarray:
-    """Decisions ``(..., 4)`` (-1 undecided, 0 good, 1 fault) of :data:`WINDOW_KINDS`.
+           e_lp: np.ndarray, enc: np.ndarray) -> np.ndarray:
+    """Decisions ``(..., 8)`` (-1 undecided, 0 good, 1 fault) of :data:`WINDOW_KINDS`.
 
     Inputs are trailing windows ``(..., W)`` of the held accelerometer, the
-    dropout mask and the two low-passed accelerations;
-    the stuck test uses the last ``n_stuck`` samples.
+    dropout mask, the two low-passed accelerations and the held encoder;
+    the stuck tests use the last ``n_stuck`` samples.
     """
-    out = np.full((*acc.shape[:-1], 4), -1, dtype=np.int8)
+    out = np.full((*acc.shape[:-1], len(WINDOW_KINDS)), -1, dtype=np.int8)
     s_acc, s_drop = acc[..., -thr.n_stuck:], drop[..., -thr.n_stuck:]
     clean_s = ~s_drop.any(axis=-1)
     stuck = (np.ptp(s_acc, axis=-1) < 0.5 * thr.lsb_m_s2) | (np.std(s_acc, axis=-1) < thr.stuck_std_m_s2)
@@ -119,13 +129,15 @@ def decide(thr: FaultThresholds, acc: np.ndarray, drop: np.ndarray, a_lp: np.nda
         scale = ~flip & ~(np.abs(np.log(np.abs(gain))) <= thr.scale_log)
     out[..., 2] = np.where(moving, flip, -1)
     out[..., 3] = np.where(moving, scale, -1)
+    # (a noisy accelerometer's own motion is no evidence against the encoder)
+    out[..., 4:] = decide_encoder(thr, enc, a_lp, e_lp, clean & (out[..., 1] != 1))
     return out
 
 
 def latch(decisions: np.ndarray, previous: np.ndarray) -> np.ndarray:
-    """Hold the last decided value along the time axis ``-2`` of ``(..., K, 4)``.
+    """Hold the last decided value along the time axis ``-2`` of ``(..., K, 8)``.
 
-    ``previous`` ``(..., 4)`` is the decision held before the first row.
+    ``previous`` ``(..., 8)`` is the decision held before the first row.
     """
     K = decisions.shape[-2]
     idx = np.arange(K)[:, None]
@@ -134,10 +146,41 @@ def latch(decisions: np.ndarray, previous: np.ndarray) -> np.ndarray:
     return np.where(last >= 0, held, previous[..., None, :]).astype(bool)
 
 
-def bits_of(drop: np.ndarray, jump: np.ndarray, held: np.ndarray) -> np.ndarray:
+#: ``last_bad`` before any accelerometer fault (far enough back for any window).
+NEVER = -(1 << 40)
+
+
+def latch_rows(thr: FaultThresholds, decisions: np.ndarray, previous: np.ndarray,
+               drop: np.ndarray, rows: np.ndarray, last_bad: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`latch` of the decisions ``(..., K, 8)`` of samples ``rows`` ``(K,)``.
+
+    An encoder is not found stuck within ``n_window`` samples of an accelerometer
+    fault of its own (latched ``ACCEL_STUCK`` or ``ACCEL_NOISE``, or a dropout ``drop``
+    ``(..., K)``): the
+    low-pass rings on after a faulty accelerometer, and that motion is not the
+    strut's. ``last_bad`` ``(...)``: the last such sample before ``rows``.
+    Returns the held decisions and the new ``last_bad``.
+    """
+    accel = latch(decisions[..., :4], previous[..., :4])
+    # The accelerometer's own faults (flat, noisy) only: a sign or scale fault is a
+    # comparison with the encoder, which the encoder's own fault may have failed.
+    bad = accel[..., 0] | accel[..., 1] | drop
+    last = np.maximum(np.maximum.accumulate(np.where(bad, rows, NEVER), axis=-1),
+                      last_bad[..., None])
+    stuck = decisions[..., 4]
+    stuck = np.where((rows - last <= thr.n_window) & (stuck == 1), -1, stuck)
+    encoder = latch(np.concatenate([stuck[..., None], decisions[..., 5:]], axis=-1),
+                    previous[..., 4:])
+    return np.concatenate([accel, encoder], axis=-1), last[..., -1]
+
+
+def bits_of(drop: np.ndarray, jump: np.ndarray, slip: np.ndarray, held: np.ndarray
+            ) -> np.ndarray:
     """Combine the per-sample masks and the latched window decisions into fault bits."""
     bits = np.where(drop, int(SensorFault.ACCEL_DROPOUT), 0).astype(np.int64)
     bits |= np.where(jump, int(SensorFault.ENCODER_JUMP), 0)
+    bits |= np.where(slip, int(SensorFault.ENCODER_SLIP), 0)
     for j, kind in enumerate(WINDOW_KINDS):
         bits |= np.where(held[..., j], int(kind), 0)
     return bits
@@ -164,8 +207,8 @@ def _extend_back(bits: np.ndarray, thr: FaultThresholds) -> np.ndarray:
     N = bits.shape[-1]
     for kind in SensorFault:
         on = (bits & int(kind)) != 0
-        if kind == SensorFault.ENCODER_JUMP:
-            continue
+        if kind in (SensorFault.ENCODER_JUMP, SensorFault.ENCODER_SLIP):
+            continue  # per-sample tests: no evidence window
         # (a window test decides every n_decide samples: its evidence may be that much older)
         n = {SensorFault.ACCEL_STUCK: thr.n_stuck + thr.n_decide - 1,
              SensorFault.ACCEL_DROPOUT: thr.n_dropout}.get(kind, thr.n_window + thr.n_decide - 1)
@@ -219,10 +262,11 @@ def detect_faults(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
     enc_h = _hold(enc, np.isfinite(enc))
     d2 = second_difference(enc_h, dt)
     jump = np.abs(d2) > thr.jump_m / (dt * dt)
+    slip = slip_mask(third_difference(enc_h), acc_change(acc_h), thr)
     sos = lowpass_sos(thr)
-    # A jump is the encoder's fault, not evidence about the accelerometer: left
+    # A jump or slip is the encoder's fault, not evidence about the accelerometer: left
     # out of the acceleration the sign and scale tests compare with.
-    e_lp = signal.sosfilt(sos, np.where(jump, 0.0, d2), axis=-1)
+    e_lp = signal.sosfilt(sos, np.where(jump | slip, 0.0, d2), axis=-1)
     # The encoder's Δ² is centred one sample back: delay the accelerometer to match.
     a_in = np.concatenate([acc_h[..., :1], acc_h[..., :-1]], axis=-1)
     a_lp, _ = signal.sosfilt(sos, a_in, axis=-1, zi=lowpass_zi(sos, a_in[..., 0]))
@@ -234,18 +278,21 @@ def detect_faults(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
         return np.concatenate([head, x], axis=-1)
 
     windows = [sliding_window_view(a, W, axis=-1) for a in
-               (pad(acc_h), pad(drop, True), pad(a_lp), pad(e_lp))]
-    held = np.empty((*acc.shape[:-1], N, 4), dtype=bool)
-    previous = np.zeros((*acc.shape[:-1], 4), dtype=np.int8)
+               (pad(acc_h), pad(drop, True), pad(a_lp), pad(e_lp), pad(enc_h))]
+    n_kinds = len(WINDOW_KINDS)
+    held = np.empty((*acc.shape[:-1], N, n_kinds), dtype=bool)
+    previous = np.zeros((*acc.shape[:-1], n_kinds), dtype=np.int8)
+    last_bad = np.full(acc.shape[:-1], NEVER, dtype=np.int64)
     hop = thr.n_decide
     for start in range(0, N, _CHUNK):
         stop = min(N, start + _CHUNK)
         # The window tests decide at the samples k % n_decide == 0 only (as the stream does).
         first = -start % hop
-        dec = np.full((*acc.shape[:-1], stop - start, 4), -1, dtype=np.int8)
+        dec = np.full((*acc.shape[:-1], stop - start, n_kinds), -1, dtype=np.int8)
         dec[..., first::hop, :] = decide(thr, *(w[..., start + first:stop:hop, :]
                                                 for w in windows))
-        held[..., start:stop, :] = latch(dec, previous)
+        held[..., start:stop, :], last_bad = latch_rows(thr, dec, previous, drop[..., start:stop],
+                                                        np.arange(start, stop), last_bad)
         previous = held[..., stop - 1, :].astype(np.int8)
-    bits = bits_of(drop, jump, held)
+    bits = bits_of(drop, jump, slip, held)
     return FaultReport(bits=bits, offline_bits=_extend_back(bits, thr), dt=dt)

@@ -20,7 +20,8 @@ from estimation.sensors.accelerometer import AccelerometerSpec
 from estimation.sensors.encoder import EncoderSpec
 from estimation.sensors.units import STANDARD_GRAVITY
 
-__all__ = ["FaultReport", "FaultSpec", "FaultThresholds", "SensorFault", "fault_thresholds"]
+__all__ = ["ACCEL_FAULTS", "ENCODER_FAULTS", "FaultReport", "FaultSpec", "FaultThresholds",
+           "SensorFault", "fault_thresholds"]
 
 
 class SensorFault(enum.IntFlag):
@@ -32,11 +33,21 @@ class SensorFault(enum.IntFlag):
     ACCEL_DROPOUT = 8
     ACCEL_NOISE = 16
     ENCODER_JUMP = 32
+    ENCODER_STUCK = 64
+    ENCODER_SLIP = 128
+    ENCODER_NOISE = 256
+    ENCODER_LAG = 512
+    ACCEL_DELAY = 1024
 
 
 #: Faults that make the accelerometer unusable for fusion.
 ACCEL_FAULTS = (SensorFault.ACCEL_STUCK | SensorFault.ACCEL_SIGN_FLIP | SensorFault.ACCEL_SCALE
-                | SensorFault.ACCEL_DROPOUT | SensorFault.ACCEL_NOISE)
+                | SensorFault.ACCEL_DROPOUT | SensorFault.ACCEL_NOISE | SensorFault.ACCEL_DELAY)
+
+#: Faults of the encoder's reading (the strut is flagged; the encoder stays the trusted sensor,
+#: its doubtful stretches are bounded by :func:`~estimation.faults.encoder_step_spans`).
+ENCODER_FAULTS = (SensorFault.ENCODER_JUMP | SensorFault.ENCODER_STUCK | SensorFault.ENCODER_SLIP
+                  | SensorFault.ENCODER_NOISE | SensorFault.ENCODER_LAG)
 
 
 @dataclass(frozen=True)
@@ -89,6 +100,62 @@ class FaultSpec:
         The window tests decide every this long [s] (the dropout and jump
         tests every sample): a window of ``window_s`` moves little in 10 ms,
         and judging every sample made the detectors the cost of a batch run.
+    slip_counts
+        Encoder slip (lost or gained counts, a step the accelerometer did
+        not see) when the third difference ``|Δ³x|`` exceeds this many
+        counts plus what the accelerometer's own change explains,
+        ``|Δa|·dt²``: a motor driven by a servo moves smoothly at the sample
+        rate, so its ``Δ³x`` is its quantisation, at most 4 counts (±½ count
+        on readings weighted 1, 3, 3, 1); a step of ``s`` counts gives
+        ``s, -2s, s``.
+    stuck_counts
+        Encoder stuck when its reading spans at most this many counts over
+        ``window_s`` while the low-passed accelerometer shows motion the
+        low-passed encoder does not (``stuck_snr``); it counts healthy again
+        once the reading spans more within ``stuck_window_s``.
+    stuck_snr
+        That motion: the std over the second half of ``window_s`` (the first
+        lets the low-pass settle) of the low-passed accelerometer less the
+        low-passed encoder acceleration above this many times the low-passed
+        data-sheet noise, and the encoder's own std below half the
+        accelerometer's (a delay between the two leaves a move's decay in
+        both). Below ``band_hz`` the strut end follows the motor (the premise
+        of the sign and scale tests), so in-band motion of the end that the
+        motor does not show is a stuck encoder, or a fault of the
+        accelerometer itself: the test does not decide within ``window_s`` of
+        a dropout, flat line or noise of the accelerometer. A window of 0.25 s
+        at 5 Hz has ~2.5 degrees of freedom; noise alone reaches 4σ in fewer
+        than 1e-7 of them.
+    encoder_noise_factor
+        Encoder noise when the median ``|Δ³x|`` over ``window_s`` exceeds
+        this many times that of its quantisation (``0.674·√(20/12)`` counts:
+        white uniform quantisation through ``Δ³``): beyond the resolution,
+        which is all a healthy encoder shows at the sample rate.
+    lag_tolerance_s
+        Delay between encoder and accelerometer: over ``window_s`` while the
+        strut moves, the least-squares fit of the low-passed accelerometer
+        on the low-passed encoder acceleration and its derivative,
+        ``a ≈ g·e + h·ė``, gives the delay ``τ = -h/g`` of the accelerometer
+        behind the encoder. ``ENCODER_LAG`` when ``τ < -lag_tolerance_s``,
+        ``ACCEL_DELAY`` when ``τ > lag_tolerance_s``. It must cover the
+        physical lag of the strut end behind the motor below ``band_hz``
+        (``2ζ/ω`` of the mode: ≤ 3 ms for a 10 Hz mode with ζ = 0.1), the
+        sensor's own group delay (< 1 ms at 300 Hz) and the estimate's
+        spread: a 0.25 s window at 5 Hz holds ~2.5 independent samples, and
+        the nut's slow offset from the motor (lead error, backlash, in band)
+        moves ``τ`` by up to ±11 ms on the twins at the motion the test
+        judges. A 20-sample encoder lag at 1 kHz reads -20 ± 9 ms; shorter
+        delays (a 10-sample accelerometer delay reads +3 to +20 ms) are
+        inside the tolerance and left to the filters' gates.
+    lag_release_s
+        A lag decision is undone by a window whose ``|τ|`` is below this
+        (between the two the previous decision is kept: a spread estimate
+        near the tolerance does not make the flag flicker).
+    lag_motion_factor
+        The lag test judges a window only when the low-passed encoder and
+        accelerometer each move by this many times the ``motion_snr``
+        threshold: the estimate's spread grows as the motion weakens
+        (±16 ms on the twins at 1.7 times it).
     """
 
     stuck_window_s: float = 0.05
@@ -103,6 +170,13 @@ class FaultSpec:
     jump_acceleration_factor: float = 1.0
     jump_counts: float = 4.0
     decide_every_s: float = 0.01
+    slip_counts: float = 4.0
+    stuck_counts: float = 1.0
+    stuck_snr: float = 4.0
+    encoder_noise_factor: float = 5.0
+    lag_tolerance_s: float = 0.015
+    lag_release_s: float = 0.005
+    lag_motion_factor: float = 2.0
 
     def __post_init__(self) -> None:
         for name in self.__dataclass_fields__:
@@ -112,6 +186,9 @@ class FaultSpec:
         if self.stuck_noise_fraction >= 1.0:
             raise ConfigError(f"FaultSpec.stuck_noise_fraction: {self.stuck_noise_fraction!r}; "
                               "expected in (0, 1)")
+        if self.lag_release_s > self.lag_tolerance_s:
+            raise ConfigError(f"FaultSpec.lag_release_s: {self.lag_release_s!r}; expected at "
+                              f"most lag_tolerance_s ({self.lag_tolerance_s!r})")
 
 
 @dataclass(frozen=True)
@@ -133,6 +210,13 @@ class FaultThresholds:
     band_hz: float
     sign_gain: float
     scale_log: float
+    slip_m: float
+    stuck_m: float
+    stuck_motion_m_s2: float
+    encoder_noise_m: float
+    lag_s: float
+    lag_release_s: float
+    lag_motion_m_s2: float
 
 
 def fault_thresholds(spec: FaultSpec, accelerometer: AccelerometerSpec, dt: float,
@@ -149,6 +233,9 @@ def fault_thresholds(spec: FaultSpec, accelerometer: AccelerometerSpec, dt: floa
     * Rail: the range less one ADC step. Jump: the accelerometer range times
       ``dt²`` (times ``jump_acceleration_factor``) plus ``jump_counts`` counts
       of ``encoder.resolution_m`` (no count allowance without an encoder spec).
+    * Encoder tests (slip, stuck, noise): counts of ``encoder.resolution_m``;
+      without an encoder spec they do not run (their thresholds are inf).
+    * Lag: ``lag_tolerance_s`` and ``lag_release_s`` as they are.
     """
     if not (math.isfinite(dt) and dt > 0):
         raise ConfigError(f"dt: {dt!r}; expected a sample period > 0 s")
@@ -175,7 +262,14 @@ def fault_thresholds(spec: FaultSpec, accelerometer: AccelerometerSpec, dt: floa
         motion_std_m_s2=spec.motion_snr * noise_band,
         jump_m=spec.jump_acceleration_factor * accelerometer.range_m_s2 * dt * dt
         + spec.jump_counts * res, band_hz=spec.band_hz, sign_gain=spec.sign_gain,
-        scale_log=math.log1p(spec.scale_tolerance))
+        scale_log=math.log1p(spec.scale_tolerance),
+        slip_m=spec.slip_counts * res if res > 0 else math.inf,
+        stuck_m=spec.stuck_counts * res if res > 0 else -math.inf,
+        stuck_motion_m_s2=spec.stuck_snr * noise_band,
+        encoder_noise_m=spec.encoder_noise_factor * 0.674 * math.sqrt(20 / 12) * res
+        if res > 0 else math.inf,
+        lag_s=spec.lag_tolerance_s, lag_release_s=spec.lag_release_s,
+        lag_motion_m_s2=spec.lag_motion_factor * spec.motion_snr * noise_band)
 
 
 def _datasheet_psd(accelerometer: AccelerometerSpec, fs: float, n: int, band_hz: float

@@ -17,13 +17,16 @@ from scipy import signal
 
 from estimation.errors import DataError
 from estimation.faults.detect import (
+    NEVER,
+    WINDOW_KINDS,
     bits_of,
     dead_value,
     decide,
-    latch,
+    latch_rows,
     lowpass_sos,
     lowpass_zi,
 )
+from estimation.faults.encoder_tests import slip_mask
 from estimation.faults.spec import FaultSpec, fault_thresholds
 from estimation.sensors.accelerometer import AccelerometerSpec
 from estimation.sensors.encoder import EncoderSpec
@@ -43,7 +46,7 @@ class FaultMonitorState:
         Time of the last sample [s].
     windows
         Trailing windows ``(..., W)`` of held accelerometer, dropout mask,
-        low-passed accelerometer and low-passed encoder Δ².
+        low-passed accelerometer, low-passed encoder Δ² and held encoder.
     dead_run
         Length ``(...)`` of the current run of exact zeros or rail values.
     enc_prev
@@ -51,7 +54,9 @@ class FaultMonitorState:
     zi_accel, zi_encoder
         Low-pass states ``(sections, ..., 2)``.
     held
-        Latched window decisions ``(..., 4)`` (int8 0/1).
+        Latched window decisions ``(..., 8)`` (int8 0/1, :data:`WINDOW_KINDS`).
+    last_bad
+        The last sample ``(...)`` with an accelerometer fault (for the stuck test).
     """
 
     k: int
@@ -63,6 +68,7 @@ class FaultMonitorState:
     zi_accel: np.ndarray
     zi_encoder: np.ndarray
     held: np.ndarray
+    last_bad: np.ndarray
 
 
 class FaultMonitor:
@@ -94,14 +100,15 @@ class FaultMonitor:
         acc_h = np.where(drop, 0.0, acc)
         enc_h = np.where(np.isfinite(enc), enc, 0.0)
         windows = (np.repeat(acc_h[..., None], W, -1), np.ones((*shape, W), dtype=bool),
-                   np.zeros((*shape, W)), np.zeros((*shape, W)))
+                   np.zeros((*shape, W)), np.zeros((*shape, W)), np.repeat(enc_h[..., None], W, -1))
         n_sec = self._sos.shape[0]
         return FaultMonitorState(k=0, t_last=t - self._thr.dt, windows=windows,
                                  dead_run=np.zeros(shape, dtype=np.int64),
                                  enc_prev=np.stack([enc_h, enc_h], -1), acc_prev=acc_h,
                                  zi_accel=lowpass_zi(self._sos, acc_h),
                                  zi_encoder=np.zeros((n_sec, *shape, 2)),
-                                 held=np.zeros((*shape, 4), dtype=np.int8))
+                                 held=np.zeros((*shape, len(WINDOW_KINDS)), dtype=np.int8),
+                                 last_bad=np.full(shape, NEVER, dtype=np.int64))
 
     def update(self, t: float, encoder_m: ArrayLike, accel_m_s2: ArrayLike) -> np.ndarray:
         """Take sample ``t`` [s] (encoder [m], accelerometer [m/s²], each ``(...)``); return its bits.
@@ -136,17 +143,34 @@ class FaultMonitor:
             d2 = np.zeros_like(enc_h)
         a_in = s.acc_prev if s.k >= 1 else acc_h
         jump = np.abs(d2) > thr.jump_m / (thr.dt * thr.dt)
-        e_lp, zi_e = signal.sosfilt(self._sos, np.where(jump, 0.0, d2)[..., None], axis=-1,
-                                    zi=s.zi_encoder)
+        # The slip test on the windows' last samples: the batch's third difference and the
+        # accelerometer's largest change over the same four samples.
+        w_acc, w_enc = s.windows[0], s.windows[4]
+        if s.k >= 3:
+            d3 = enc_h - 3 * w_enc[..., -1] + 3 * w_enc[..., -2] - w_enc[..., -3]
+        else:
+            d3 = np.zeros_like(enc_h)
+        change = np.maximum(np.abs(acc_h - w_acc[..., -1]) if s.k >= 1 else 0.0,
+                            np.maximum(np.abs(w_acc[..., -1] - w_acc[..., -2]) if s.k >= 2
+                                       else 0.0,
+                                       np.abs(w_acc[..., -2] - w_acc[..., -3]) if s.k >= 3
+                                       else 0.0))
+        slip = slip_mask(d3, change, thr)
+        e_lp, zi_e = signal.sosfilt(self._sos, np.where(jump | slip, 0.0, d2)[..., None],
+                                    axis=-1, zi=s.zi_encoder)
         a_lp, zi_a = signal.sosfilt(self._sos, a_in[..., None], axis=-1, zi=s.zi_accel)
-        new = (acc_h, drop, a_lp[..., 0], e_lp[..., 0])
+        new = (acc_h, drop, a_lp[..., 0], e_lp[..., 0], enc_h)
         windows = tuple(np.concatenate([w[..., 1:], x[..., None]], axis=-1)
                         for w, x in zip(s.windows, new, strict=True))
         if s.k % thr.n_decide == 0:
-            held = latch(decide(thr, *windows)[..., None, :], s.held)[..., 0, :]
+            dec = decide(thr, *windows)[..., None, :]
         else:
-            held = s.held.astype(bool)
+            dec = np.full((*s.held.shape[:-1], 1, s.held.shape[-1]), -1, dtype=np.int8)
+        held, last_bad = latch_rows(thr, dec, s.held, drop[..., None], np.array([s.k]),
+                                    s.last_bad)
+        held = held[..., 0, :]
         self._state = replace(s, k=s.k + 1, t_last=float(t), windows=windows, dead_run=dead_run,
                               enc_prev=np.stack([s.enc_prev[..., 1], enc_h], -1), acc_prev=acc_h,
-                              zi_accel=zi_a, zi_encoder=zi_e, held=held.astype(np.int8))
-        return bits_of(drop, jump, held)
+                              zi_accel=zi_a, zi_encoder=zi_e, held=held.astype(np.int8),
+                              last_bad=last_bad)
+        return bits_of(drop, jump, slip, held)

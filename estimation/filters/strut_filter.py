@@ -39,14 +39,16 @@ __all__ = ["FLAGS", "FilterState", "FusedStrut", "StepResult", "StrutFilter", "f
 
 #: Bits of the per-sample ``flags`` of :class:`FusedStrut`. Each
 #: :class:`~estimation.faults.SensorFault` ``f`` is the bit ``f << 5``
-#: (``accel_stuck`` ... ``encoder_jump``); ``model_mismatch``: the consistency
+#: (``accel_stuck`` ... ``accel_delay``); ``model_mismatch``: the consistency
 #: monitor de-weights the accelerometer and the output leans toward the
 #: encoder; ``encoder_gate_overridden``: the gate would have rejected the
 #: encoder again during a mismatch and was overruled.
 FLAGS = {"encoder_missing": 1, "encoder_gated": 2, "accel_missing": 4,
          "accel_saturated": 8, "accel_gated": 16,
          **{f"{kind.name.lower()}": int(kind) << 5 for kind in SensorFault},
-         "model_mismatch": 1 << 11, "encoder_gate_overridden": 1 << 12, "guarded": 1 << 13}
+         "model_mismatch": 1 << (5 + len(SensorFault)),
+         "encoder_gate_overridden": 1 << (6 + len(SensorFault)),
+         "guarded": 1 << (7 + len(SensorFault))}
 
 
 #: The monitor :func:`fuse_strut` runs unless told otherwise (frozen, shared).
@@ -301,8 +303,9 @@ def fuse_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
         fault_bits = detect_faults(t, enc, acc, accelerometer=accelerometer, encoder=encoder,
                                    spec=faults).offline_bits
         # From a jump of the count until it is undone, the reading is in doubt.
-        jumps = (fault_bits & int(SensorFault.ENCODER_JUMP)) != 0
-        jumps |= encoder_step_spans(enc, jumps)
+        jumps = (fault_bits & int(SensorFault.ENCODER_JUMP | SensorFault.ENCODER_SLIP)) != 0
+        jumps |= encoder_step_spans(enc, jumps, accelerations=np.where(
+            (fault_bits & int(ACCEL_FAULTS)) != 0, np.nan, acc), dt=dt)
         fault_bits = np.where(jumps, fault_bits | int(SensorFault.ENCODER_JUMP), fault_bits)
         flags |= fault_bits << 5
         acc = np.where(saturated | ((fault_bits & int(ACCEL_FAULTS)) != 0), np.nan, acc)

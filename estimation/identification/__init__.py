@@ -21,7 +21,12 @@ from estimation.identification.frequency import (
     mode_guess,
     transmissibility,
 )
-from estimation.identification.identify import conservative_spec, identify_strut, unidentified
+from estimation.identification.identify import (
+    conservative_spec,
+    identify_strut,
+    is_conservative,
+    unidentified,
+)
 from estimation.identification.likelihood import (
     Innovations,
     innovation_log_likelihood,
@@ -44,6 +49,7 @@ __all__ = [
     "format_identification",
     "identify_strut",
     "innovation_log_likelihood",
+    "is_conservative",
     "measure_frf",
     "mode_guess",
     "parameter_bounds",

@@ -73,6 +73,19 @@ def clipped_samples(accel_m_s2: np.ndarray) -> int:
     return count
 
 
+#: The fields that make a strut model the conservative one (:func:`conservative_spec`): a
+#: rigid, critically damped strut without unmodelled forces. No identification returns them
+#: (a fitted mode lies inside the strut's mode range and ``q_mode`` is fitted > 0), so they
+#: mark a strut that runs the conservative model wherever its spec went (a model file too).
+CONSERVATIVE_MARKS = {"mode_frequency_hz": 1000.0, "mode_damping": 0.7, "q_jerk": 1e4,
+                      "q_mode": 0.0}
+
+
+def is_conservative(spec: StrutModelSpec) -> bool:
+    """True when ``spec`` is the conservative model of :func:`conservative_spec` (its marks)."""
+    return all(getattr(spec, name) == value for name, value in CONSERVATIVE_MARKS.items())
+
+
 def conservative_spec(*, r_encoder: float, r_accel: float | None = None) -> StrutModelSpec:
     """The model to run when no model of the strut is known yet.
 
@@ -99,9 +112,9 @@ def conservative_spec(*, r_encoder: float, r_accel: float | None = None) -> Stru
         raise DataError(f"r_encoder: {r_encoder!r}; expected a variance > 0 m²")
     r_acc = CONSERVATIVE_R_ACCEL if r_accel is None else max(1e4 * float(r_accel),
                                                              CONSERVATIVE_R_ACCEL)
-    return StrutModelSpec(mode_frequency_hz=1000.0, mode_damping=0.7, q_jerk=1e4,
-                          nut_std_m=float(np.sqrt(r_encoder)), q_mode=0.0, r_encoder=r_encoder,
-                          r_accel=r_acc)
+    return StrutModelSpec(**CONSERVATIVE_MARKS, nut_std_m=float(np.sqrt(r_encoder)),
+                          r_encoder=r_encoder, r_accel=r_acc)
+
 
 
 def _checked(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike

@@ -129,10 +129,15 @@ def prepare_recording(estimator: StreamingEstimator, recording: Recording, *,
         # Batch: the offline bits (each fault from the start of the evidence
         # that decided it), so no row that saw the fault goes unflagged.
         fault_bits = np.ascontiguousarray(faults.offline_bits.T)
-        jumps = (fault_bits & int(SensorFault.ENCODER_JUMP)) != 0
+        jumps = (fault_bits & int(SensorFault.ENCODER_JUMP | SensorFault.ENCODER_SLIP)) != 0
         # From a jump of the count until it is undone (a slip: to the end), the reading is
         # in doubt.
-        sensor_faulty = (fault_bits != 0) | encoder_step_spans(recording.encoders, jumps)
+        # With the accelerometers' readings, a glitch the strut moved through closes where
+        # the reading is back on the motion's track (the readings as measured: the coupling
+        # the pre-pass removes is computed from the encoders, which the glitch spoils).
+        sensor_faulty = (fault_bits != 0) | encoder_step_spans(
+            recording.encoders, jumps, accelerations=_guard_accels(estimator, recording),
+            dt=recording.dt)
         accel_faulty = (fault_bits & ACCEL_FAULTS) != 0
     return recording, recording_samples(estimator, recording, sensor_faulty, accel_faulty), faults
 

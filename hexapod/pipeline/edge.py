@@ -87,7 +87,7 @@ def recording_samples(estimator: StreamingEstimator, recording: Recording,
                         "after the last sample's (strictly increasing)")
     accels, saturated = estimator.accelerations(recording.accels, recording.temperatures)
     n = len(t)
-    flags = np.full(n, 0 if settings.identified else int(PoseFlag.NO_MODEL), dtype=np.int64)
+    flags = np.full(n, settings.no_model_flags, dtype=np.int64)
     restart = np.zeros(n, dtype=bool)
     restart[0] = True
     restart[1:] |= gap

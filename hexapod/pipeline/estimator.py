@@ -169,6 +169,8 @@ class PoseEstimator:
         # The time base's rules, and the longest step that does not restart the filters [s].
         self._rules = self.settings.time_rules
         self._gap = self._rules.longest_step(self.dt)
+        # NO_MODEL and the bits of the struts that run the conservative model, on every row.
+        self._no_model = self.settings.no_model_flags
         self.monitor = ModelMonitor(self.settings, self.dt)
         self.guards = StrutGuards(self.hexapod.geometry, self.settings, self.dt)
         if keep is None:
@@ -228,7 +230,7 @@ class PoseEstimator:
             ``t`` not after the last sample's.
         """
         state, settings = self.state, self.settings
-        flags = 0 if settings.identified else int(PoseFlag.NO_MODEL)
+        flags = self._no_model
         restart = not state.started
         if state.started:
             refused, gap, irregular = classify_steps(t - state.t, self.dt, self._rules)

@@ -7,8 +7,8 @@ raw encoder lengths, strut rates by central differences); its error (the
 structural deflection the encoder misses, ~10 µm of strut length) changes the
 gravity term by ``g·δ/L ≈ 1e-4 m/s²``, below the accelerometer's noise. On
 those readings :func:`estimation.faults.detect_faults` finds the sensor
-faults (stuck, flipped, wrong scale, dropouts, noise, encoder jumps) strut by
-strut.
+faults (stuck, flipped, wrong scale, dropouts, noise, delay; the encoder's jumps,
+slips, stuck or noisy readings and lag) strut by strut.
 """
 
 from __future__ import annotations
@@ -19,7 +19,8 @@ import numpy as np
 from scipy.ndimage import median_filter
 
 from estimation.errors import DataError
-from estimation.faults import FaultReport, SensorFault, detect_faults
+from estimation.faults import FaultReport, detect_faults
+from estimation.faults.spec import ACCEL_FAULTS as SENSOR_ACCEL_FAULTS
 from hexapod.edge_rules.units import accelerations_si, saturation_limits
 from hexapod.io.recording import Recording
 from hexapod.model import Hexapod
@@ -31,8 +32,7 @@ from kinematics.strut_motion import coupling_from_lengths
 PREPASS_BLOCK = 65536
 
 #: Fault bits after which a strut's accelerometer is not used.
-ACCEL_FAULTS = int(SensorFault.ACCEL_STUCK | SensorFault.ACCEL_SIGN_FLIP | SensorFault.ACCEL_SCALE
-                   | SensorFault.ACCEL_DROPOUT | SensorFault.ACCEL_NOISE)
+ACCEL_FAULTS = int(SENSOR_ACCEL_FAULTS)
 
 
 def coupling_from_encoders(hexapod: Hexapod, recording: Recording, solver: ForwardSolver

@@ -25,6 +25,7 @@ from scipy import stats
 from estimation.consistency.monitor import MonitorSpec
 from estimation.faults import FaultSpec
 from estimation.filters.models import StrutModelSpec
+from estimation.identification import is_conservative
 from estimation.sensors.accelerometer import AccelerometerSpec
 from estimation.sensors.encoder import EncoderSpec
 from hexapod.config import Config, load_config
@@ -36,6 +37,8 @@ from hexapod.estimator_table import (
     check_settings,
     estimator_values,
 )
+from hexapod.io.results import PoseFlag
+from hexapod.pipeline.results import strut_flags
 
 #: ``model_source`` of settings whose strut models nobody identified.
 CONSERVATIVE = "conservative"
@@ -149,6 +152,20 @@ class EstimatorSettings:
     def identified(self) -> bool:
         """True when the strut models come from an identification (not the conservative prior)."""
         return self.model_source != CONSERVATIVE
+
+    @property
+    def conservative_struts(self) -> tuple[bool, ...]:
+        """Per strut, True where it runs the conservative model: all six when nobody identified
+        them, else those identification left unidentified (too short, saturated, unexcited)."""
+        if not self.identified:
+            return (True,) * 6
+        return tuple(is_conservative(spec) for spec in self.filters)
+
+    @property
+    def no_model_flags(self) -> int:
+        """``NO_MODEL`` with the bits of :attr:`conservative_struts` (0 when every strut has a
+        model): the flags of every row these settings estimate."""
+        return strut_flags(np.array(self.conservative_struts), PoseFlag.NO_MODEL)
 
     @property
     def gate(self) -> float:
