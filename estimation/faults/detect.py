@@ -48,8 +48,8 @@ from estimation.faults.encoder_tests import (
     ENCODER_WINDOW_KINDS,
     acc_change,
     decide_encoder,
+    encoder_excess,
     slip_mask,
-    third_difference,
 )
 from estimation.faults.spec import FaultReport, FaultSpec, FaultThresholds, SensorFault, fault_thresholds
 from estimation.sensors.accelerometer import AccelerometerSpec
@@ -99,11 +99,12 @@ def _noise_ratio(acc: np.ndarray, psd: np.ndarray, dt: float) -> np.ndarray:
 
 
 def decide(thr: FaultThresholds, acc: np.ndarray, drop: np.ndarray, a_lp: np.ndarray,
-           e_lp: np.ndarray, enc: np.ndarray) -> np.ndarray:
+           e_lp: np.ndarray, enc: np.ndarray, excess: np.ndarray) -> np.ndarray:
     """Decisions ``(..., 8)`` (-1 undecided, 0 good, 1 fault) of :data:`WINDOW_KINDS`.
 
     Inputs are trailing windows ``(..., W)`` of the held accelerometer, the
-    dropout mask, the two low-passed accelerations and the held encoder;
+    dropout mask, the two low-passed accelerations, the held encoder and its
+    :func:`~estimation.faults.encoder_tests.encoder_excess`;
     the stuck tests use the last ``n_stuck`` samples.
     """
     out = np.full((*acc.shape[:-1], len(WINDOW_KINDS)), -1, dtype=np.int8)
@@ -130,7 +131,7 @@ def decide(thr: FaultThresholds, acc: np.ndarray, drop: np.ndarray, a_lp: np.nda
     out[..., 2] = np.where(moving, flip, -1)
     out[..., 3] = np.where(moving, scale, -1)
     # (a noisy accelerometer's own motion is no evidence against the encoder)
-    out[..., 4:] = decide_encoder(thr, enc, a_lp, e_lp, clean & (out[..., 1] != 1))
+    out[..., 4:] = decide_encoder(thr, enc, a_lp, e_lp, excess, clean & (out[..., 1] != 1))
     return out
 
 
@@ -222,7 +223,8 @@ def _extend_back(bits: np.ndarray, thr: FaultThresholds) -> np.ndarray:
 
 def detect_faults(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
                   accelerometer: AccelerometerSpec, encoder: EncoderSpec | None = None,
-                  spec: FaultSpec | None = None) -> FaultReport:
+                  spec: FaultSpec | None = None, timestamps: ArrayLike | None = None
+                  ) -> FaultReport:
     """Detect accelerometer and encoder faults of one or more struts.
 
     Parameters
@@ -237,6 +239,10 @@ def detect_faults(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
         test has no count allowance.
     spec
         Windows and factors (default :class:`FaultSpec`).
+    timestamps
+        ``(N,)`` the samples' actual times [s] when ``t`` is their nominal time
+        base (a jittered clock): the slip and noise tests allow for the motion
+        over each sample's offset. Without it the samples are at ``t``.
 
     Returns
     -------
@@ -262,7 +268,15 @@ def detect_faults(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
     enc_h = _hold(enc, np.isfinite(enc))
     d2 = second_difference(enc_h, dt)
     jump = np.abs(d2) > thr.jump_m / (dt * dt)
-    slip = slip_mask(third_difference(enc_h), acc_change(acc_h), thr)
+    offsets = None
+    if timestamps is not None:
+        stamps = np.asarray(timestamps, dtype=float)
+        if stamps.shape != t.shape or not np.isfinite(stamps).all():
+            raise DataError(f"timestamps: shape {stamps.shape}; expected finite times "
+                            f"{t.shape} like t")
+        offsets = stamps - t
+    excess = encoder_excess(enc_h, offsets, dt)
+    slip = slip_mask(excess, acc_change(acc_h), thr)
     sos = lowpass_sos(thr)
     # A jump or slip is the encoder's fault, not evidence about the accelerometer: left
     # out of the acceleration the sign and scale tests compare with.
@@ -278,7 +292,7 @@ def detect_faults(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
         return np.concatenate([head, x], axis=-1)
 
     windows = [sliding_window_view(a, W, axis=-1) for a in
-               (pad(acc_h), pad(drop, True), pad(a_lp), pad(e_lp), pad(enc_h))]
+               (pad(acc_h), pad(drop, True), pad(a_lp), pad(e_lp), pad(enc_h), pad(excess, 0.0))]
     n_kinds = len(WINDOW_KINDS)
     held = np.empty((*acc.shape[:-1], N, n_kinds), dtype=bool)
     previous = np.zeros((*acc.shape[:-1], n_kinds), dtype=np.int8)

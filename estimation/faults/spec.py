@@ -107,7 +107,9 @@ class FaultSpec:
         ``|Δa|·dt²``: a motor driven by a servo moves smoothly at the sample
         rate, so its ``Δ³x`` is its quantisation, at most 4 counts (±½ count
         on readings weighted 1, 3, 3, 1); a step of ``s`` counts gives
-        ``s, -2s, s``.
+        ``s, -2s, s``. Readings taken off their nominal instants (a jittered
+        clock: ``detect_faults(..., timestamps=)``) move by ``v·ε``; the test
+        allows ``|v|·(|ε_k| + 3|ε_{k-1}| + 3|ε_{k-2}| + |ε_{k-3}|)`` more.
     stuck_counts
         Encoder stuck when its reading spans at most this many counts over
         ``window_s`` while the low-passed accelerometer shows motion the

@@ -46,7 +46,8 @@ class FaultMonitorState:
         Time of the last sample [s].
     windows
         Trailing windows ``(..., W)`` of held accelerometer, dropout mask,
-        low-passed accelerometer, low-passed encoder Δ² and held encoder.
+        low-passed accelerometer, low-passed encoder Δ², held encoder and its
+        ``|Δ³x|`` (the stream takes its samples at their nominal instants).
     dead_run
         Length ``(...)`` of the current run of exact zeros or rail values.
     enc_prev
@@ -100,7 +101,8 @@ class FaultMonitor:
         acc_h = np.where(drop, 0.0, acc)
         enc_h = np.where(np.isfinite(enc), enc, 0.0)
         windows = (np.repeat(acc_h[..., None], W, -1), np.ones((*shape, W), dtype=bool),
-                   np.zeros((*shape, W)), np.zeros((*shape, W)), np.repeat(enc_h[..., None], W, -1))
+                   np.zeros((*shape, W)), np.zeros((*shape, W)), np.repeat(enc_h[..., None], W, -1),
+                   np.zeros((*shape, W)))
         n_sec = self._sos.shape[0]
         return FaultMonitorState(k=0, t_last=t - self._thr.dt, windows=windows,
                                  dead_run=np.zeros(shape, dtype=np.int64),
@@ -147,19 +149,19 @@ class FaultMonitor:
         # accelerometer's largest change over the same four samples.
         w_acc, w_enc = s.windows[0], s.windows[4]
         if s.k >= 3:
-            d3 = enc_h - 3 * w_enc[..., -1] + 3 * w_enc[..., -2] - w_enc[..., -3]
+            excess = np.abs(enc_h - 3 * w_enc[..., -1] + 3 * w_enc[..., -2] - w_enc[..., -3])
         else:
-            d3 = np.zeros_like(enc_h)
+            excess = np.zeros_like(enc_h)
         change = np.maximum(np.abs(acc_h - w_acc[..., -1]) if s.k >= 1 else 0.0,
                             np.maximum(np.abs(w_acc[..., -1] - w_acc[..., -2]) if s.k >= 2
                                        else 0.0,
                                        np.abs(w_acc[..., -2] - w_acc[..., -3]) if s.k >= 3
                                        else 0.0))
-        slip = slip_mask(d3, change, thr)
+        slip = slip_mask(excess, change, thr)
         e_lp, zi_e = signal.sosfilt(self._sos, np.where(jump | slip, 0.0, d2)[..., None],
                                     axis=-1, zi=s.zi_encoder)
         a_lp, zi_a = signal.sosfilt(self._sos, a_in[..., None], axis=-1, zi=s.zi_accel)
-        new = (acc_h, drop, a_lp[..., 0], e_lp[..., 0], enc_h)
+        new = (acc_h, drop, a_lp[..., 0], e_lp[..., 0], enc_h, excess)
         windows = tuple(np.concatenate([w[..., 1:], x[..., None]], axis=-1)
                         for w, x in zip(s.windows, new, strict=True))
         if s.k % thr.n_decide == 0:

@@ -89,7 +89,9 @@ def sensor_faults(recording: Recording, corrected: np.ndarray, settings: Estimat
 
     The detectors count in samples, so they run on the recording's nominal
     time base (its median step): timestamp jitter of a few per cent moves the
-    derivative they compare by as much, far inside their tolerances.
+    derivative they compare by as much, far inside their tolerances; the
+    encoder's slip and noise tests, which see single counts, are told the
+    samples' real times.
     """
     t = recording.t[0] + np.arange(len(recording)) * recording.dt
     specs = settings.accelerometers
@@ -99,9 +101,10 @@ def sensor_faults(recording: Recording, corrected: np.ndarray, settings: Estimat
     if all(s == specs[0] for s in specs) and all(e == encoders[0] for e in encoders) \
             and len(recording) <= PREPASS_BLOCK * 8:
         return detect_faults(t, recording.encoders.T, corrected.T, accelerometer=specs[0],
-                             encoder=encoders[0])
+                             encoder=encoders[0], timestamps=recording.t)
     reports = [detect_faults(t, recording.encoders[:, i], corrected[:, i],
-                             accelerometer=specs[i], encoder=encoders[i]) for i in range(6)]
+                             accelerometer=specs[i], encoder=encoders[i],
+                             timestamps=recording.t) for i in range(6)]
     return FaultReport(bits=np.stack([r.bits for r in reports]),
                        offline_bits=np.stack([r.offline_bits for r in reports]),
                        dt=reports[0].dt)
