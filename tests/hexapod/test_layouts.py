@@ -216,6 +216,8 @@ def test_estimator_on_a_3_3_machine_beats_its_encoder():
     rec = simulate_hexapod(hexapod, path, seed=3, solver=solver).recording
     est = PoseEstimator(hexapod, told_settings(), solver=solver)
     fused = est.run(rec)
+    for k in range(3):  # run() works on a copy of the estimator: stream to build its own kernel
+        est.step(rec.t[k], rec.encoders[k], rec.accels[k])
     assert isinstance(est._kernel, CompiledStep)  # the compiled step was built for this machine
     skip = 200  # the 0.2 s warm-up
     encoder = accuracy(encoder_only_poses(hexapod, rec, solver), rec.reference, skip=skip)

@@ -60,6 +60,7 @@ def test_a_run_too_short_to_identify_is_no_model_on_every_row(hexapod: Hexapod,
                       source="30 rows")
     est = PoseEstimator(hexapod, solver=solver)
     out = est.run(short)
-    assert est.settings.identified and est.settings.conservative_struts == (True,) * 6
+    ran = est.last_identification.settings  # run() leaves est as it was; this is what it ran
+    assert ran.identified and ran.conservative_struts == (True,) * 6
     assert np.all(out.flags & int(PoseFlag.NO_MODEL))
     assert np.all(out.flags & ALL_SIX == ALL_SIX)
