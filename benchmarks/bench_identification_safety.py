@@ -27,6 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from benchmarks._results import write_results
+from hexapod.io.results import PoseFlag
 
 DEFAULT_CHALLENGE = Path(__file__).resolve().parents[2] / "shared" / "challenge"
 
@@ -78,7 +79,17 @@ def _table_row(text: str, label: str) -> tuple[float, float]:
 def _e_over_sigma(out: Path, rec_path: Path) -> list[float]:
     res = np.genfromtxt(out, names=True, delimiter=",")
     rec = np.genfromtxt(rec_path, names=True, delimiter=",")
-    ok = (res["flags"].astype(np.int64) == 0)
+    # Rows that say nothing is wrong: no flag but NO_MODEL and the bits of the struts that run
+    # the conservative model (a row flagged for those alone is an estimate, within its
+    # covariance like any other).
+    flags = res["flags"].astype(np.int64)
+    conservative = int(PoseFlag.NO_MODEL)
+    if (flags & int(PoseFlag.NO_MODEL)).all():
+        for i in range(6):
+            bit = int(PoseFlag.strut(i))
+            if (flags & bit).all():
+                conservative |= bit
+    ok = (flags & ~conservative) == 0
     cols_est = ["x", "y", "z", "qx", "qy", "qz", "qw"]
     cols_ref = ["ref_x", "ref_y", "ref_z", "ref_qx", "ref_qy", "ref_qz", "ref_qw"]
     est = np.stack([res[c] for c in cols_est], axis=-1)[ok]
@@ -119,7 +130,8 @@ def _markdown(struts: list[dict], hexapods: list[dict]) -> str:
                      f"| {r['causal_ratio']:.3f} | {r['smoothed_ratio']:.3f} | {r['told_ratio']:.3f} "
                      f"| {r['guarded_rows']} |")
     lines += ["", "| six struts | position causal / smoothed | orientation causal / smoothed "
-              "| e/σ RMS per axis (x y z rx ry rz), causal, unflagged rows |",
+              "| e/σ RMS per axis (x y z rx ry rz), causal, unflagged rows (a conservative "
+              "strut's NO_MODEL aside) |",
               "|---|---:|---:|---|"]
     for r in hexapods:
         eos = " ".join(f"{v:.2f}" for v in r["causal_e_over_sigma"])
