@@ -88,6 +88,9 @@ def reference_lengths(recording: Recording, hexapod: Hexapod,
 
 def _nuisance(recording: Recording, lengths: np.ndarray, leg: int) -> np.ndarray:
     window = max(5, 2 * round(_DERIVATIVE_WINDOW_S / recording.dt / 2) + 1)
+    if len(recording) < window:
+        raise DataError(f"{recording.source}: {len(recording)} samples; expected at least {window} "
+                        f"({window * recording.dt:.3g} s) to learn a compensation from")
     accel = savgol_filter(lengths[:, leg], window, 3, deriv=2, delta=recording.dt)
     thermal = recording.t if recording.temperatures is None else recording.temperatures[:, leg]
     columns = np.stack([accel, thermal], axis=1)

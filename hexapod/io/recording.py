@@ -159,6 +159,8 @@ def _optional_group(
 
 
 def _floats(value: Any, name: str, source: str) -> np.ndarray:
+    if np.iscomplexobj(value):  # float() of a complex drops its imaginary part, with a warning
+        raise DataError(f"{source}: column {name!r} holds complex numbers; expected real numbers")
     try:
         return np.asarray(value, dtype=float)
     except (TypeError, ValueError):

@@ -137,7 +137,20 @@ def format_table(rows: dict[str, Accuracy], *, runs: int = 1) -> str:
                      f"{nees_text:>7}")
     lines.append(f"TCP NEES: consistent mean 6 (χ²₆); 95 % interval of a mean over {runs} "
                  f"run(s): [{lo:.2f}, {hi:.2f}]")
+    verdicts = [f"{name}: {_nees_verdict(acc.nees_mean, lo, hi)}" for name, acc in rows.items()
+                if np.isfinite(acc.nees_mean)]
+    if verdicts:
+        lines.append("; ".join(verdicts))
     return "\n".join(lines)
+
+
+def _nees_verdict(value: float, lo: float, hi: float) -> str:
+    """Whether a mean NEES is inside its interval, and what it says when it is not."""
+    if value > hi:
+        return f"{value:.3g} above it: the stated covariance is too small (over-confident)"
+    if value < lo:
+        return f"{value:.3g} below it: the stated covariance is too large (cautious)"
+    return f"{value:.3g} inside it"
 
 
 __all__ = ["Accuracy", "accuracy", "format_table", "nees", "nees_interval", "pose_errors"]

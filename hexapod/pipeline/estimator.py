@@ -52,6 +52,8 @@ _TIMES = (float, np.float64)
 
 
 def _vector(name: str, value: object, unit: str) -> np.ndarray:
+    if np.iscomplexobj(value):  # float() of a complex drops its imaginary part, with a warning
+        raise DataError(f"{name}: {value!r}; expected (6,) real numbers in {unit}")
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -62,6 +64,12 @@ def _vector(name: str, value: object, unit: str) -> np.ndarray:
         i = int(np.flatnonzero(~np.isfinite(array))[0])
         raise DataError(f"{name}[{i}] (leg {i + 1}): {array[i]} sample; expected finite {unit}")
     return array
+
+
+def _flag(name: str, value: object) -> None:
+    """A switch must be a bool: ``smooth='no'`` is truthy and would run smoothed."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ConfigError(f"{name}: {value!r}; expected True or False")
 
 
 class PoseEstimator:
@@ -363,6 +371,10 @@ class PoseEstimator:
         recording itself first; :attr:`last_identification` holds the model the
         run ran on. With ``progress`` a tqdm bar is shown.
         """
+        _flag("smooth", smooth)
+        _flag("progress", progress)
+        if identify is not None:
+            _flag("identify", identify)
         work = self._for_run()
         causal, smoothed = run_recording(work, recording, smooth=smooth, progress=progress,
                                          identify=identify)

@@ -139,6 +139,9 @@ def identify_machine(
         A recording too short, or whose encoders are not this machine's lengths.
     """
     started = time.perf_counter()
+    if not isinstance(hexapod, Hexapod):
+        raise ConfigError(f"hexapod: {hexapod!r}; expected a hexapod.Hexapod "
+                          "(Hexapod.default(), Hexapod.from_urdf(path))")
     if not isinstance(recording, Recording):
         raise DataError(f"recording: {recording!r}; expected a hexapod.io.Recording")
     settings = EstimatorSettings() if settings is None else settings

@@ -104,6 +104,9 @@ class EstimateRequest:
     channels: tuple[tuple[str, str], ...] | Mapping[str, str] = ()
 
     def __post_init__(self) -> None:
+        for name in ("smooth", "identify", "ablation"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"{name}: {getattr(self, name)!r}; expected True or False")
         # Pairs, not a dict: the request stays hashable and pickles to a fleet's workers.
         pairs = dict(self.channels)
         object.__setattr__(self, "channels",

@@ -88,3 +88,10 @@ def test_remaining_nut_std_is_the_largest_strut_residual_and_play_uncertainty() 
                                  residual_rms_m=r, method="reference") for r in
              (0.4e-6, 0.9e-6, 0.2e-6, 0.5e-6, 0.6e-6, 0.1e-6)]
     assert remaining_nut_std(comps) == pytest.approx(np.hypot(0.9e-6, 0.3e-6))
+
+
+def test_a_recording_too_short_to_learn_from_is_one_error(hexapod, twin):
+    _, _, commissioning, _ = twin
+    short = commissioning.recording.slice(0, 20)
+    with pytest.raises(DataError, match="20 samples; expected at least"):
+        learn_compensation(short, hexapod)

@@ -75,3 +75,15 @@ def test_default_nut_prior_covers_the_twins_screw_offset() -> None:
     offset = backlash(motor + lead_error(bed.encoder, motor), bed.backlash_m) - motor
     ratio = [f.nut_std_m / offset.std() for f in EstimatorSettings().filters]
     assert all(1.0 <= r <= 1.5 for r in ratio), ratio
+
+
+def test_the_table_says_when_a_nees_is_outside_its_interval() -> None:
+    from hexapod.pipeline.accuracy import Accuracy
+
+    rows = {"fused, causal": Accuracy(1.0, 2.0, 1.0, 2.0, 5.9, 100),
+            "fused, smoothed": Accuracy(1.0, 2.0, 1.0, 2.0, 1.2e8, 100),
+            "encoder only (FK)": Accuracy(1.0, 2.0, 1.0, 2.0, float("nan"), 100)}
+    last = format_table(rows).splitlines()[-1]
+    assert "fused, causal: 5.9 inside it" in last
+    assert "fused, smoothed: 1.2e+08 above it: the stated covariance is too small" in last
+    assert "encoder only" not in last

@@ -166,3 +166,28 @@ def test_run_leaves_the_estimator_as_it_found_it(short_run: TwinRun) -> None:
     assert est.last_identification is not found_first
     fresh = PoseEstimator(hexapod).run(second)
     np.testing.assert_array_equal(again.poses, fresh.poses)
+
+
+def test_identify_machine_without_a_machine_names_it(short_run: TwinRun) -> None:
+    from estimation.errors import ConfigError
+    from hexapod.pipeline import identify_machine
+
+    with pytest.raises(ConfigError, match=r"hexapod: None; expected a hexapod\.Hexapod"):
+        identify_machine(None, short_run.recording)  # type: ignore[arg-type]
+
+
+def test_a_switch_that_is_not_a_bool_and_complex_readings_are_refused(short_run: TwinRun) -> None:
+    from estimation.errors import ConfigError, DataError
+    from hexapod.model import Hexapod
+    from hexapod.pipeline import PoseEstimator
+
+    est = PoseEstimator(Hexapod.default())
+    with pytest.raises(ConfigError, match="smooth: 'no'; expected True or False"):
+        est.run(short_run.recording, smooth="no")  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="ablation: 1; expected True or False"):
+        EstimateRequest(ablation=1)  # type: ignore[arg-type]
+    with pytest.raises(DataError, match="expected \\(6,\\) real numbers"):
+        est.step(0.0, np.full(6, 1.0 + 1e-3j), np.zeros(6))
+    rec = short_run.recording
+    with pytest.raises(DataError, match="holds complex numbers"):
+        Recording(t=rec.t, encoders=rec.encoders + 0j, accels=rec.accels, source="c")
