@@ -190,7 +190,7 @@ def recording_from_columns(
 ) -> Recording:
     """Build and check a :class:`Recording` from named ``(N,)`` columns.
 
-    Extra columns are ignored. The time base is judged by
+    Extra columns are ignored, and named in ``Recording.notes``. The time base is judged by
     :func:`hexapod.edge_rules.check_time` with ``rules`` (default: the shipped
     model file's, as the estimator judges it); irregular steps and gaps are
     accepted and described in ``Recording.notes``. ``labels``: column -> the
@@ -223,6 +223,15 @@ def recording_from_columns(
                 f"{source}: row {bad[0] + 1}, columns 'ref_qx..ref_qw': quaternion norm "
                 f"{norms[bad[0]]:.9g}; expected 1 within 1e-6"
             )
+    notes = time_base.notes(source)
+    known = {*REQUIRED_COLUMNS, *TEMPERATURE_COLUMNS, *REFERENCE_COLUMNS}
+    ignored = [name for name in table if name not in known]
+    if ignored:
+        # Said, not refused: a DAQ file carries channels of its own; a misspelt one (tmp1 for
+        # temp1, a seventh strut) is then visible instead of silently dropped.
+        notes = (*notes, f"{source}: column(s) {', '.join(ignored[:8])}"
+                         f"{' ...' if len(ignored) > 8 else ''} not part of a recording, ignored "
+                         f"(a recording's columns: t, enc1..6, acc1..6, temp1..6, ref_x..ref_qw)")
     return Recording(
         t=t,
         encoders=np.column_stack([table[name] for name in ENCODER_COLUMNS]),
@@ -230,7 +239,7 @@ def recording_from_columns(
         temperatures=temperatures,
         reference=reference,
         source=source,
-        notes=time_base.notes(source),
+        notes=notes,
         stated_units=dict(stated_units or {}),
     )
 

@@ -154,3 +154,15 @@ def test_written_csv_has_contract_header(tmp_path: Path) -> None:
     assert list(read_table(path))[:13] == ["t"] + [f"enc{i}" for i in range(1, 7)] + [
         f"acc{i}" for i in range(1, 7)
     ]
+
+
+def test_columns_not_part_of_a_recording_are_named_in_its_notes() -> None:
+    from hexapod.io.recording import recording_from_columns
+
+    n = 20
+    table = {"t": np.arange(n) * 1e-3, **{f"enc{i}": np.full(n, 1.1) for i in range(1, 7)},
+             **{f"acc{i}": np.full(n, 9.1) for i in range(1, 7)},
+             **{f"tmp{i}": np.full(n, 22.0) for i in range(1, 7)}, "enc7": np.full(n, 1.1)}
+    rec = recording_from_columns(table, "r.csv")
+    assert rec.temperatures is None
+    assert any("tmp1, tmp2" in note and "enc7" in note and "ignored" in note for note in rec.notes)

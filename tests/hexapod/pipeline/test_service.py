@@ -61,7 +61,13 @@ def test_estimate_with_reference_and_ablation_builds_one_prepass_and_one_solver(
 
 def test_a_folder_builds_the_machine_once_and_a_prepass_per_recording(
         referenced: Path, tmp_path: Path, counted: dict[str, int],
-        capsys: pytest.CaptureFixture[str]) -> None:
+        capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    import threading
+
+    from hexapod import fleet
+
+    # A fresh worker: no machine cached by an earlier test in this process.
+    monkeypatch.setattr(fleet, "_LOCAL", threading.local())
     inputs = tmp_path / "runs"
     inputs.mkdir()
     for name in ("a.csv", "b.csv"):
