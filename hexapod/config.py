@@ -50,6 +50,7 @@ from hexapod.correction_tables import check_correction_tables
 from hexapod.edge_rules import ACCEL_UNITS
 from hexapod.errors import ConfigError, HexapodError
 from hexapod.estimator_table import estimator_values
+from hexapod.field_types import check_field_types
 from hexapod.geometry import HexapodGeometry
 from hexapod.io.channels import check_channel_map
 from hexapod.strut_bed_spec import MoveSpec, StrutBedSpec
@@ -148,6 +149,7 @@ def _build(cls: type, table: Mapping[str, Any], where: str, base: Any = None) ->
     if unknown:
         raise ConfigError(f"{where}.{unknown[0]}: unknown key; expected some of {sorted(names)}")
     values = dict(table)
+    check_field_types(cls, values, where)
     if "adc_range_v" in values:
         values["adc_range_v"] = tuple(values["adc_range_v"])
     try:

@@ -23,6 +23,7 @@ from estimation.sensors.accelerometer import AccelerometerSpec
 from estimation.sensors.encoder import EncoderSpec
 from hexapod.edge_rules import ACCEL_UNITS
 from hexapod.edge_rules.time_base import check_rule_values
+from hexapod.field_types import check_field_types
 
 __all__ = ["ACCEL_UNITS", "MACHINE_KEYS", "SPEC_KEYS", "check_settings", "estimator_values"]
 
@@ -189,6 +190,7 @@ def estimator_values(table: Mapping[str, Any], accelerometers: Sequence[Accelero
                               f"{sorted(SPEC_KEYS | {'mode_range_hz'})}")
         ranges.append(override.get("mode_range_hz", table["mode_range_hz"]))
         override = {k: v for k, v in override.items() if k != "mode_range_hz"}
+        check_field_types(StrutModelSpec, {**shared, **override}, where)
         try:
             filters.append(StrutModelSpec(**{**response, **shared, **override}))
         except (ConfigError, TypeError, ValueError) as exc:

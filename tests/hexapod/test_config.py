@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -72,3 +73,18 @@ def test_the_strut_bed_gates_as_the_six_strut_estimator() -> None:
     # One rule: the single-strut bed and the six-strut estimator gate each channel alike.
     config = load_config(None)
     assert config.strut_bed.gate_probability == EstimatorSettings.from_config(config).gate_probability
+
+
+@pytest.mark.parametrize("text, message", [
+    ("[estimator]\nmode_frequency_hz = true\n", "estimator.mode_frequency_hz: True; expected a number"),
+    ("[estimator]\nq_jerk = \"fast\"\n", "estimator.q_jerk: 'fast'; expected a number"),
+    ("[sensors.encoder]\nresolution_m = true\n", "sensors.encoder.resolution_m: True; expected a number"),
+    ("[strut_bed]\nmode_damping = \"0.05\"\n", "strut_bed.mode_damping: '0.05'; expected a number"),
+])
+def test_a_value_of_the_wrong_type_names_its_key(tmp_path, text: str, message: str) -> None:
+    # A bool is an int to Python and float("fast") names no key: both were let through or
+    # reported without the key.
+    path = tmp_path / "m.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        load_config(path)
