@@ -373,8 +373,11 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
                     mode_damping=conservative.mode_damping)
     gain = (_log_likelihood(spec, dt, z, skip) - _log_likelihood(rigid, dt, z, skip))
     lo, hi = range_hz
+    # A "mode" at the top of the damping range (critically damped) shows no resonance: it fits
+    # a slow move's smooth acceleration as well as any (13 Hz, damping 0.7, for a 120 Hz strut).
+    resonant = spec.mode_damping < bounds["mode_damping"][1] / 1.02
     excited = bool(gain > MIN_GAIN_PER_SAMPLE * moving.sum() and f_rel < MAX_FREQUENCY_REL_STD
-                   and lo * 1.02 < spec.mode_frequency_hz < hi / 1.02)
+                   and resonant and lo * 1.02 < spec.mode_frequency_hz < hi / 1.02)
     extra["scale_factor"] = scale_factor(acc_enc, acc - bias.value, ~rests.mask, dt,
                                          mode_frequency_hz=spec.mode_frequency_hz)
     # What the accelerometer reads of the fitted mode: through its own response.
@@ -384,7 +387,7 @@ def identify_strut(t: ArrayLike, encoder_m: ArrayLike, accel_m_s2: ArrayLike, *,
     if not excited:
         reason = (f"mode not excited (likelihood gain {gain / max(moving.sum(), 1):.3g} nats per "
                   f"moving sample, frequency rel. std {f_rel:.2g}, best {spec.mode_frequency_hz:.3g}"
-                  " Hz)")
+                  f" Hz{'' if resonant else ', critically damped: no resonance'})")
         return _not_identified(reason, conservative, extra, frf, dt, n, nis_before, lead)
     params: dict[str, ParameterEstimate] = {}
     for k in FITTED:

@@ -90,3 +90,17 @@ def test_identify_strut_without_motion_says_so(strut30) -> None:
     ident = identify_strut(run.t, still, run.accel - run.strut_end_acceleration,
                            r_encoder=(0.5e-6) ** 2 / 12)
     assert not ident.excited and "no motion" in ident.message
+
+
+def test_a_slow_move_that_does_not_excite_the_mode_ends_conservative_with_its_reason() -> None:
+    # 5 mm in 3 s on a 120 Hz strut: nothing of the mode shows; a critically damped 13 Hz
+    # "mode" fitted the smooth acceleration and was accepted.
+    from hexapod.strut_bed_spec import MoveSpec
+
+    bed = StrutBedSpec(mode_frequency_hz=120.0, mode_damping=0.03,
+                       move=MoveSpec(stroke_m=0.005, move_duration_s=3.0))
+    run = simulate_strut_bed(bed, 5)
+    ident = identify_strut(run.t, run.encoder, run.accel, accel_bandwidth_hz=300.0)
+    assert not ident.excited
+    assert "mode not excited" in ident.message and "critically damped" in ident.message
+    assert ident.spec.mode_frequency_hz == 1000.0  # the conservative model
